@@ -1,0 +1,69 @@
+cmake_minimum_required(VERSION 3.25)
+# C for the library and the program; C++ only because Ceres (a C++ library) is
+# linked through a shim, and the final link must then use the C++ driver.
+project(dynacc VERSION 0.1.0 LANGUAGES C CXX)
+
+set(CMAKE_C_STANDARD 11)
+set(CMAKE_C_STANDARD_REQUIRED ON)
+set(CMAKE_C_EXTENSIONS OFF)
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release)
+endif()
+
+option(DYNACC_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+add_compile_options(-Wall -Wextra)
+# POSIX 2008 + XSI: clock_gettime, mkdtemp, M_PI under strict C11.
+add_compile_definitions(_XOPEN_SOURCE=700)
+if(DYNACC_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(YAML REQUIRED IMPORTED_TARGET yaml-0.1)
+pkg_check_modules(CAIRO REQUIRED IMPORTED_TARGET cairo)
+find_package(cJSON REQUIRED)
+find_package(OpenMP REQUIRED COMPONENTS C)
+find_library(CSV_LIB csv REQUIRED)
+find_path(CSV_INCLUDE csv.h REQUIRED)
+
+# Cases under cases/ are embedded in the library, so that the program runs
+# with no files at all; the files stay the human-editable originals.
+file(GLOB DYNACC_CASE_FILES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/cases/*.yaml ${CMAKE_SOURCE_DIR}/cases/*.json)
+set(EMBED_C ${CMAKE_BINARY_DIR}/embedded_cases.c)
+add_custom_command(
+  OUTPUT ${EMBED_C}
+  COMMAND ${CMAKE_COMMAND} -DOUT=${EMBED_C} "-DFILES=${DYNACC_CASE_FILES}"
+          -P ${CMAKE_SOURCE_DIR}/cmake/embed.cmake
+  DEPENDS ${DYNACC_CASE_FILES} ${CMAKE_SOURCE_DIR}/cmake/embed.cmake
+  COMMENT "Embedding cases/*.yaml and *.json")
+
+file(GLOB DYNACC_LIB_SRC CONFIGURE_DEPENDS
+  ${CMAKE_SOURCE_DIR}/util/*.c
+  ${CMAKE_SOURCE_DIR}/sim/*.c)
+add_library(dynacc STATIC ${DYNACC_LIB_SRC} ${EMBED_C})
+target_include_directories(dynacc PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_SOURCE_DIR}/include>
+  PRIVATE ${CSV_INCLUDE})
+target_link_libraries(dynacc PUBLIC PkgConfig::YAML cjson ${CSV_LIB} OpenMP::OpenMP_C m)
+target_compile_definitions(dynacc PRIVATE DYNACC_VERSION="${PROJECT_VERSION}")
+
+file(GLOB DYNACC_CLI_SRC CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/cli/*.c)
+add_executable(dynacc_cli ${DYNACC_CLI_SRC})
+set_target_properties(dynacc_cli PROPERTIES OUTPUT_NAME dynacc)
+target_link_libraries(dynacc_cli PRIVATE dynacc PkgConfig::CAIRO)
+target_compile_definitions(dynacc_cli PRIVATE DYNACC_VERSION="${PROJECT_VERSION}")
+
+enable_testing()
+add_subdirectory(tests)
+add_subdirectory(bench)
+
+# Developer tools (e.g. the generator of the default S-piece curve data).
+file(GLOB DYNACC_TOOL_SRC CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/tools/*.c)
+foreach(src IN LISTS DYNACC_TOOL_SRC)
+  get_filename_component(name ${src} NAME_WE)
+  add_executable(${name} ${src})
+  target_link_libraries(${name} PRIVATE dynacc)
+endforeach()

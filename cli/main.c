@@ -1,0 +1,63 @@
+/* dynacc: the command-line program. Thin: parses arguments, calls the
+ * library, prints. One table of subcommands (as git does); each command lives
+ * in its own cli/cmd_*.c with its own usage text. */
+#include <stdio.h>
+#include <string.h>
+
+#include "cli.h"
+
+static const cli_command commands[] = {
+  {"help", cmd_help, "show help for a command"},
+};
+static const int ncommands = sizeof commands / sizeof commands[0];
+
+const cli_command *cli_commands(int *n) {
+  *n = ncommands;
+  return commands;
+}
+
+static void usage(FILE *out) {
+  fprintf(out, "usage: dynacc [--help] [--version] <command> [<args>]\n\ncommands:\n");
+  for (int i = 0; i < ncommands; i++) fprintf(out, "  %-12s %s\n", commands[i].name, commands[i].summary);
+  fprintf(out, "\nWith no command, runs `dynacc simulate` on the embedded default case.\n"
+               "`dynacc help <command>` shows a command's options; docs/cli.md has them all.\n");
+}
+
+int cmd_help(int argc, char **argv) {
+  if (argc < 2) {
+    usage(stdout);
+    return 0;
+  }
+  for (int i = 0; i < ncommands; i++) {
+    if (strcmp(commands[i].name, argv[1]) == 0) {
+      char *hargv[] = {argv[1], "--help", NULL};
+      return commands[i].run(2, hargv);
+    }
+  }
+  fprintf(stderr, "dynacc: unknown command '%s' (see dynacc --help)\n", argv[1]);
+  return CLI_EXIT_USAGE;
+}
+
+int main(int argc, char **argv) {
+  if (argc < 2) {
+    for (int i = 0; i < ncommands; i++)
+      if (strcmp(commands[i].name, "simulate") == 0) {
+        char *sargv[] = {"simulate", NULL};
+        return commands[i].run(1, sargv);
+      }
+    usage(stdout);
+    return 0;
+  }
+  if (strcmp(argv[1], "--help") == 0 || strcmp(argv[1], "-h") == 0) {
+    usage(stdout);
+    return 0;
+  }
+  if (strcmp(argv[1], "--version") == 0) {
+    printf("dynacc %s\n", DYNACC_VERSION);
+    return 0;
+  }
+  for (int i = 0; i < ncommands; i++)
+    if (strcmp(commands[i].name, argv[1]) == 0) return commands[i].run(argc - 1, argv + 1);
+  fprintf(stderr, "dynacc: unknown command '%s' (see dynacc --help)\n", argv[1]);
+  return CLI_EXIT_USAGE;
+}

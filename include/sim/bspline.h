@@ -1,0 +1,32 @@
+/* Non-rational B-spline curves in 3-D (clamped knot vectors). */
+#ifndef SIM_BSPLINE_H
+#define SIM_BSPLINE_H
+
+#include "dynacc/err.h"
+#include "sim/geom.h"
+
+#define SIM_BSPLINE_MAX_DEGREE 5
+
+typedef struct sim_bspline {
+  int degree;       /* p >= 1 (the S piece uses 3) */
+  int ncp;          /* number of control points, >= degree + 1 */
+  double *knots;    /* ncp + degree + 1 values, non-decreasing, clamped */
+  sim_vec3 *cp;     /* ncp control points, m */
+} sim_bspline;
+
+/* Allocates storage for a curve (knots and cp uninitialised). */
+int sim_bspline_alloc(sim_bspline *c, int degree, int ncp, dyn_err *err);
+void sim_bspline_free(sim_bspline *c);
+int sim_bspline_copy(sim_bspline *dst, const sim_bspline *src, dyn_err *err);
+
+/* Checks degree, counts, knot order and clamping; "WHAT: message" in err. */
+int sim_bspline_check(const sim_bspline *c, const char *what, dyn_err *err);
+
+/* Point and first two derivatives (any of p, d1, d2 may be NULL) at u,
+ * clamped to [knots[p], knots[ncp]]. */
+void sim_bspline_eval(const sim_bspline *c, double u, sim_vec3 *p, sim_vec3 *d1, sim_vec3 *d2);
+
+/* Parameter range [knots[p], knots[ncp]]. */
+void sim_bspline_range(const sim_bspline *c, double *u0, double *u1);
+
+#endif

@@ -1,0 +1,25 @@
+#!/usr/bin/env bash
+# Installs every Debian package dynacc needs to build and test, and nothing
+# when all of them are present already (so it is quiet and fast on a second run).
+set -euo pipefail
+
+packages=(
+  build-essential cmake pkg-config
+  libsundials-dev libceres-dev coinor-libipopt-dev
+  libyaml-dev libcjson-dev libcsv-dev libcairo2-dev libcmocka-dev
+)
+
+missing=()
+for p in "${packages[@]}"; do
+  if ! dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q 'install ok installed'; then
+    missing+=("$p")
+  fi
+done
+[ ${#missing[@]} -eq 0 ] && exit 0
+
+echo "setup: installing ${missing[*]}" >&2
+SUDO=""
+[ "$(id -u)" -ne 0 ] && SUDO="sudo"
+export DEBIAN_FRONTEND=noninteractive
+$SUDO apt-get update -q >/dev/null
+$SUDO apt-get install -y -q --no-install-recommends "${missing[@]}" >/dev/null

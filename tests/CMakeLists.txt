@@ -1,0 +1,29 @@
+# Every tests/test_*.c is one cmocka test program; tests/long_*.c are the slow
+# studies, labelled "long" so that quick runs and sanitizer passes can skip
+# them (ctest -LE long).
+find_package(cmocka REQUIRED)
+file(GLOB UNIT_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.c)
+file(GLOB LONG_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/long_*.c)
+foreach(src IN LISTS UNIT_TESTS LONG_TESTS)
+  get_filename_component(name ${src} NAME_WE)
+  add_executable(${name} ${src} ${CMAKE_CURRENT_SOURCE_DIR}/support/testutil.c)
+  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/support ${CMAKE_SOURCE_DIR}/sim)
+  target_link_libraries(${name} PRIVATE dynacc cmocka::cmocka)
+  target_compile_definitions(${name} PRIVATE
+    DYNACC_SOURCE_DIR="${CMAKE_SOURCE_DIR}" DYNACC_BINARY_DIR="${CMAKE_BINARY_DIR}")
+  add_test(NAME ${name} COMMAND ${name})
+  set_tests_properties(${name} PROPERTIES ENVIRONMENT "CMOCKA_MESSAGE_OUTPUT=stdout")
+  if(name MATCHES "^long_")
+    set_tests_properties(${name} PROPERTIES LABELS long)
+  else()
+    set_tests_properties(${name} PROPERTIES LABELS unit)
+  endif()
+endforeach()
+
+# Command-line tests: shell scripts tests/cli_*.sh run against the built program.
+file(GLOB CLI_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli_*.sh)
+foreach(src IN LISTS CLI_TESTS)
+  get_filename_component(name ${src} NAME_WE)
+  add_test(NAME ${name} COMMAND bash ${src} $<TARGET_FILE:dynacc_cli> ${CMAKE_SOURCE_DIR})
+  set_tests_properties(${name} PROPERTIES LABELS cli)
+endforeach()

@@ -1,0 +1,24 @@
+/* Helpers shared by the cmocka tests. */
+#ifndef DYNACC_TESTUTIL_H
+#define DYNACC_TESTUTIL_H
+
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <cmocka.h>
+
+/* Fails the test with a message that says what was computed, what was
+ * expected and the tolerance, unless |got - want| <= abs_tol + rel_tol*|want|. */
+#define assert_close(got, want, abs_tol, rel_tol, what) \
+  tu_assert_close((got), (want), (abs_tol), (rel_tol), (what), __FILE__, __LINE__)
+void tu_assert_close(double got, double want, double abs_tol, double rel_tol, const char *what,
+                     const char *file, int line);
+
+/* Path of a file in the source tree: DYNACC_SOURCE_DIR "/" rel (static buffer). */
+const char *tu_src(const char *rel);
+
+/* A fresh temporary directory for the running test (static buffer). */
+const char *tu_tmpdir(void);
+
+#endif
