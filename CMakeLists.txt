@@ -26,6 +26,7 @@ pkg_check_modules(YAML REQUIRED IMPORTED_TARGET yaml-0.1)
 pkg_check_modules(CAIRO REQUIRED IMPORTED_TARGET cairo)
 find_package(cJSON REQUIRED)
 find_package(OpenMP REQUIRED COMPONENTS C)
+find_package(SUNDIALS 6.4 REQUIRED COMPONENTS cvodes)
 find_library(CSV_LIB csv REQUIRED)
 find_path(CSV_INCLUDE csv.h REQUIRED)
 
@@ -33,21 +34,26 @@ find_path(CSV_INCLUDE csv.h REQUIRED)
 # with no files at all; the files stay the human-editable originals.
 file(GLOB DYNACC_CASE_FILES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/cases/*.yaml ${CMAKE_SOURCE_DIR}/cases/*.json)
 set(EMBED_C ${CMAKE_BINARY_DIR}/embedded_cases.c)
+# A list would become several arguments: pass it "|"-separated (VERBATIM quotes it).
+string(REPLACE ";" "|" DYNACC_CASE_FILES_ARG "${DYNACC_CASE_FILES}")
 add_custom_command(
   OUTPUT ${EMBED_C}
-  COMMAND ${CMAKE_COMMAND} -DOUT=${EMBED_C} "-DFILES=${DYNACC_CASE_FILES}"
+  COMMAND ${CMAKE_COMMAND} -DOUT=${EMBED_C} "-DFILES=${DYNACC_CASE_FILES_ARG}"
           -P ${CMAKE_SOURCE_DIR}/cmake/embed.cmake
   DEPENDS ${DYNACC_CASE_FILES} ${CMAKE_SOURCE_DIR}/cmake/embed.cmake
-  COMMENT "Embedding cases/*.yaml and *.json")
+  COMMENT "Embedding cases/*.yaml and *.json" VERBATIM)
 
 file(GLOB DYNACC_LIB_SRC CONFIGURE_DEPENDS
   ${CMAKE_SOURCE_DIR}/util/*.c
-  ${CMAKE_SOURCE_DIR}/sim/*.c)
+  ${CMAKE_SOURCE_DIR}/sim/*.c
+  ${CMAKE_SOURCE_DIR}/ce/*.c
+  ${CMAKE_SOURCE_DIR}/ident/*.c ${CMAKE_SOURCE_DIR}/ident/*.cc)
 add_library(dynacc STATIC ${DYNACC_LIB_SRC} ${EMBED_C})
 target_include_directories(dynacc PUBLIC
   $<BUILD_INTERFACE:${CMAKE_SOURCE_DIR}/include>
   PRIVATE ${CSV_INCLUDE})
-target_link_libraries(dynacc PUBLIC PkgConfig::YAML cjson ${CSV_LIB} OpenMP::OpenMP_C m)
+# Only CVODES, never CVODE beside it: they export the same symbols (deps.md).
+target_link_libraries(dynacc PUBLIC PkgConfig::YAML cjson ${CSV_LIB} SUNDIALS::cvodes OpenMP::OpenMP_C m)
 target_compile_definitions(dynacc PRIVATE DYNACC_VERSION="${PROJECT_VERSION}")
 
 file(GLOB DYNACC_CLI_SRC CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/cli/*.c)

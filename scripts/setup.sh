@@ -7,6 +7,7 @@ packages=(
   build-essential cmake pkg-config
   libsundials-dev libceres-dev coinor-libipopt-dev
   libyaml-dev libcjson-dev libcsv-dev libcairo2-dev libcmocka-dev
+  jq
 )
 
 missing=()

@@ -58,7 +58,7 @@ const sim_param_desc sim_param_table[] = {
   P_GRP("process", "flute_length_mm", "mm", 1e-3, 1, 300, 1, 0, MA(proc.flute_length), "cutting length of the flank"),
 
   /* S test piece */
-  {"s_piece", "curves", SIM_PT_STRING, SIM_PA_BOTH, "", NULL, 1, 0, 0, 0, 0, 0, 1, 0, NULL, MA(spiece.curves), "guide-curve data file (path relative to the case, or an embedded name)"},
+  {"s_piece", "curves", SIM_PT_STRING, SIM_PA_BOTH, "", NULL, 1, 0, 0, sizeof(((sim_machine *)0)->spiece.curves) - 1, 0, 0, 1, 0, NULL, MA(spiece.curves), "guide-curve data file (path relative to the case, or an embedded name)"},
   P_INT("s_piece", "points_per_surface", 9, 1000, 0, 50, MA(spiece.points_per_surface), "measuring points per side surface in the default plan"),
 
   /* cone frustum */
@@ -169,7 +169,8 @@ double sim_param_get(const sim_machine *m, const sim_param_desc *p, int axis) {
 
 /* "X.kv" or "process.feed_mm_min" */
 static void field_name(const sim_param_desc *p, int axis, char *buf, size_t n) {
-  snprintf(buf, n, "%s.%s", is_axis_param(p) ? sim_axis_names[axis] : p->group, p->name);
+  if (is_axis_param(p)) snprintf(buf, n, "%s.%s", sim_axis_names[axis], p->name);
+  else snprintf(buf, n, "%s.%s", p->group, p->name);
 }
 
 int sim_param_set(sim_machine *m, const sim_param_desc *p, int axis, double v, dyn_err *err) {
@@ -182,9 +183,12 @@ int sim_param_set(sim_machine *m, const sim_param_desc *p, int axis, double v, d
                        sim_axis_is_rotary(axis) ? "rotary" : "linear");
   double lo, hi;
   sim_param_range(p, axis, &lo, &hi);
-  if (!isfinite(v) || v < lo || v > hi)
-    return dyn_err_set(err, DYN_ERANGE, "%s: %g is out of range (allowed %g .. %g %s)", field, v, lo, hi,
-                       sim_param_unit(p, axis));
+  if (!isfinite(v) || v < lo || v > hi) {
+    const char *unit = sim_param_unit(p, axis);
+    int unitless = !unit || !*unit || strcmp(unit, "1") == 0;
+    return dyn_err_set(err, DYN_ERANGE, "%s: %g is out of range (allowed %g .. %g%s%s)", field, v, lo, hi,
+                       unitless ? "" : " ", unitless ? "" : unit);
+  }
   char *a = param_addr(m, p, axis);
   if (p->type == SIM_PT_INT || p->type == SIM_PT_ENUM) {
     if (v != floor(v)) return dyn_err_set(err, DYN_ERANGE, "%s: %g is not a whole number", field, v);
@@ -200,13 +204,12 @@ double sim_axis_ti_eff(const sim_axis *a) { return a->ti * (2.0 - a->vel_loop); 
 
 static int check_axis(const sim_axis *a, const char *name, dyn_err *err) {
   if (!(a->travel_min < a->travel_max))
-    return dyn_err_set(err, DYN_ERANGE, "%s.travel_min: must be below %s.travel_max", name, name);
+    return dyn_err_set(err, DYN_ERANGE, "axes.%s.travel_min: must be below axes.%s.travel_max", name, name);
   double travel = a->travel_max - a->travel_min;
   if (a->backlash >= travel)
-    return dyn_err_set(err, DYN_ERANGE, "%s.backlash: larger than the axis travel", name);
-  if (a->backlash_comp > 2.0 * a->backlash + 1e-3 * travel && a->backlash_comp > 0)
-    return dyn_err_set(err, DYN_ERANGE,
-                       "%s.backlash_comp: more than twice the mechanical backlash (over-compensation)", name);
+    return dyn_err_set(err, DYN_ERANGE, "axes.%s.backlash: larger than the axis travel", name);
+  if (a->backlash_comp >= travel)
+    return dyn_err_set(err, DYN_ERANGE, "axes.%s.backlash_comp: larger than the axis travel", name);
   return DYN_OK;
 }
 

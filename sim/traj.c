@@ -23,3 +23,11 @@ void sim_traj_free(sim_traj *t) {
   free(t->q);
   memset(t, 0, sizeof *t);
 }
+
+int sim_traj_copy(sim_traj *dst, const sim_traj *src, dyn_err *err) {
+  int rc = sim_traj_alloc(dst, src->n, src->dt, err);
+  if (rc) return rc;
+  memcpy(dst->u, src->u, (size_t)src->n * sizeof *dst->u);
+  memcpy(dst->q, src->q, (size_t)src->n * SIM_NAXES * sizeof *dst->q);
+  return DYN_OK;
+}

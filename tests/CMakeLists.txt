@@ -2,6 +2,12 @@
 # studies, labelled "long" so that quick runs and sanitizer passes can skip
 # them (ctest -LE long).
 find_package(cmocka REQUIRED)
+# Debian's cmocka config defines variables, not an imported target.
+if(NOT TARGET cmocka::cmocka)
+  add_library(cmocka::cmocka INTERFACE IMPORTED)
+  target_link_libraries(cmocka::cmocka INTERFACE ${CMOCKA_LIBRARIES})
+  target_include_directories(cmocka::cmocka INTERFACE ${CMOCKA_INCLUDE_DIR})
+endif()
 file(GLOB UNIT_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.c)
 file(GLOB LONG_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/long_*.c)
 foreach(src IN LISTS UNIT_TESTS LONG_TESTS)

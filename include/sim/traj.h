@@ -16,6 +16,9 @@ typedef struct sim_traj {
 /* Allocates n samples (u and q), zero-filled. Returns DYN_OK or DYN_ENOMEM. */
 int sim_traj_alloc(sim_traj *t, int n, double dt, dyn_err *err);
 
+/* Deep copy of src into dst (allocated here). */
+int sim_traj_copy(sim_traj *dst, const sim_traj *src, dyn_err *err);
+
 /* Frees the arrays and zeroes the struct. NULL-safe. */
 void sim_traj_free(sim_traj *t);
 
