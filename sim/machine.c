@@ -2,6 +2,8 @@
  * description, its edge unit, its scale to SI and its allowed range. */
 #include "sim/machine.h"
 
+#include "sim/piece.h"
+
 #include <math.h>
 #include <stdio.h>
 #include <string.h>
@@ -59,7 +61,7 @@ const sim_param_desc sim_param_table[] = {
 
   /* S test piece */
   {"s_piece", "curves", SIM_PT_STRING, SIM_PA_BOTH, "", NULL, 1, 0, 0, sizeof(((sim_machine *)0)->spiece.curves) - 1, 0, 0, 1, 0, NULL, MA(spiece.curves), "guide-curve data file (path relative to the case, or an embedded name)"},
-  P_INT("s_piece", "points_per_surface", 9, 1000, 0, 50, MA(spiece.points_per_surface), "measuring points per side surface in the default plan"),
+  P_INT("s_piece", "points_per_surface", SIM_SPIECE_MIN_POINTS, 1000, 0, 50, MA(spiece.points_per_surface), "measuring points per side surface in the default plan"),
 
   /* cone frustum */
   P_GRP("cone", "bottom_diameter_mm", "mm", 1e-3, 10, 1000, 0, 80, MA(cone.bottom_diameter), "diameter at the base"),

@@ -29,4 +29,21 @@ void sim_bspline_eval(const sim_bspline *c, double u, sim_vec3 *p, sim_vec3 *d1,
 /* Parameter range [knots[p], knots[ncp]]. */
 void sim_bspline_range(const sim_bspline *c, double *u0, double *u1);
 
+/* Knot span k (degree <= k < ncp, knots[k] <= u < knots[k+1]; the last span
+ * for u at or past the end) and the degree+1 non-zero basis functions
+ * N[j] = N_{k-degree+j}(u), j = 0..degree, at u clamped to the range. */
+int sim_bspline_basis(const sim_bspline *c, double u, double N[SIM_BSPLINE_MAX_DEGREE + 1]);
+
+/* Curvature |C' x C''| / |C'|^3 at u (0 where C' vanishes), in the
+ * inverse unit of the control points. */
+double sim_bspline_curvature(const sim_bspline *c, double u);
+
+/* Interpolating curve of the given degree through the n points q[k] at the
+ * strictly increasing parameters t[k] (n >= degree + 1): clamped knots by
+ * averaging the parameters (de Boor; Piegl & Tiller eq. 9.8), control points
+ * from the banded collocation system (totally positive, solved without
+ * pivoting). Allocates c (release with sim_bspline_free); curves built from
+ * the same t share one knot vector. */
+int sim_bspline_interpolate(sim_bspline *c, int degree, int n, const double *t, const sim_vec3 *q, dyn_err *err);
+
 #endif

@@ -85,4 +85,28 @@ int sim_piece_zone_index(const sim_piece *pc, const char *name);
  * point's u, v, zone and normal are recomputed by projection. */
 int sim_piece_set_points(sim_piece *pc, const sim_mpoint *pts, int npts, dyn_err *err);
 
+/* ---- lower level (sim_piece_build dispatches to these) ------------------ */
+
+/* Smallest default S-piece plan per surface: 8 boundaries x 3 heights plus
+ * 2 interior points in each of the 9 zones. */
+#define SIM_SPIECE_MIN_POINTS 42
+
+/* Point and first two derivatives (any may be NULL) of a guide curve at u. */
+void sim_curve_eval(const sim_curve *c, double u, sim_vec3 *p, sim_vec3 *d1, sim_vec3 *d2);
+
+/* Reads S-piece guide-curve JSON text (docs/test-pieces.md) into a zeroed pc:
+ * surfaces, height, zone names and the zone split at the boundary points; no
+ * plan. name (the file) starts every error message, followed by the JSON
+ * path, e.g. "x.json: surfaces[1].top.knots[7]: knots must be non-decreasing". */
+int sim_piece_s_parse(sim_piece *pc, const char *json, const char *name, dyn_err *err);
+
+/* Replaces the plan of an S piece by the default plan with n points per
+ * surface (n >= SIM_SPIECE_MIN_POINTS; the rule is in docs/test-pieces.md). */
+int sim_piece_s_plan(sim_piece *pc, int n, dyn_err *err);
+
+/* The three builders behind sim_piece_build (pc is overwritten). */
+int sim_piece_build_s(const sim_machine *m, sim_piece *pc, dyn_err *err);
+int sim_piece_build_cone(const sim_machine *m, sim_piece *pc, dyn_err *err);
+int sim_piece_build_circle(const sim_machine *m, sim_piece *pc, dyn_err *err);
+
 #endif

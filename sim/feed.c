@@ -1,0 +1,147 @@
+/* Jerk-limited feed planning (docs/feed-planning.md): plan on a table of the
+ * path, sample, smooth, then verify every axis' discrete velocity,
+ * acceleration and jerk and re-plan locally where a limit is exceeded. */
+#include <math.h>
+#include <string.h>
+
+#include "feed_impl.h"
+
+static int check_args(const sim_machine *m, const sim_path *path, double feed, double dt, const sim_traj *out,
+                      dyn_err *err) {
+  if (!m || !path || !path->eval || !out)
+    return dyn_err_set(err, DYN_EINVAL, "feed planning: machine, path, path evaluator and output are required");
+  if (!(feed > 0) || !isfinite(feed))
+    return dyn_err_set(err, DYN_EINVAL, "feed planning: feed %g mm/min must be positive", feed * 6e4);
+  if (!(dt > 0) || !isfinite(dt))
+    return dyn_err_set(err, DYN_EINVAL, "feed planning: interpolation cycle %g ms must be positive", dt * 1e3);
+  if (!(path->u1 > path->u0) || !isfinite(path->u0) || !isfinite(path->u1))
+    return dyn_err_set(err, DYN_EINVAL, "feed planning: path parameter range %g .. %g is empty", path->u0, path->u1);
+  for (int ax = 0; ax < SIM_NAXES; ax++) {
+    const sim_axis *a = &m->axis[ax];
+    if (!(a->vmax > 0) || !(a->amax > 0) || !(a->jmax > 0) || !isfinite(a->vmax) || !isfinite(a->amax) ||
+        !isfinite(a->jmax))
+      return dyn_err_set(err, DYN_EINVAL, "feed planning: axis %s: vmax %g, amax %g, jmax %g (SI) must be positive",
+                         sim_axis_names[ax], a->vmax, a->amax, a->jmax);
+  }
+  return DYN_OK;
+}
+
+/* Axis positions of every smoothed sample, continuing the branch. */
+static int samples_ik(feed_ws *w, dyn_err *err) {
+  for (int k = 0; k < w->n_out; k++) {
+    double *q = w->q_out + (size_t)k * SIM_NAXES;
+    int rc = feed_point(w, w->u_out[k], k ? q - SIM_NAXES : NULL, q, NULL, NULL, err);
+    if (rc) return rc;
+  }
+  return DYN_OK;
+}
+
+/* Sample k with rest before the first and after the last sample. */
+static double qs(const feed_ws *w, int k, int ax) {
+  k = k < 0 ? 0 : (k >= w->n_out ? w->n_out - 1 : k);
+  return w->q_out[(size_t)k * SIM_NAXES + ax];
+}
+
+typedef struct violation {
+  int count;
+  double ratio; /* worst |value| / limit */
+  int axis, kind, k;
+  double value, limit;
+} violation;
+
+/* Lowers the speed and acceleration factors (scr1, scr2) on the nodes whose
+ * limits shaped sample k: the samples k-3..k, widened by twice the filter
+ * reach (the window itself and the erosion). */
+static void mark(feed_ws *w, int k, int kind, double r) {
+  static const double pw_v[3] = {1.0, 0.5, 1.0 / 3.0};
+  double f = FEED_REPLAN_MARGIN * r, fv = pow(f, pw_v[kind]), fa = kind == 0 ? 1.0 : f;
+  int k0 = k - 3 < 0 ? 0 : k - 3, k1 = k >= w->n_out ? w->n_out - 1 : k;
+  double lo = w->u_out[k0] - 2 * w->reach - w->path->u0, hi = w->u_out[k1] + 2 * w->reach - w->path->u0;
+  int i0 = (int)floor(lo / w->h), i1 = (int)ceil(hi / w->h);
+  i0 = i0 < 0 ? 0 : i0;
+  i1 = i1 > w->n ? w->n : i1;
+  for (int i = i0; i <= i1; i++) {
+    w->scr1[i] = fmin(w->scr1[i], fv);
+    w->scr2[i] = fmin(w->scr2[i], fa);
+  }
+}
+
+/* Checks the backward differences of every axis at every sample (and three
+ * rest samples after the end); marks the nodes to slow down. */
+static void verify(feed_ws *w, violation *vi) {
+  memset(vi, 0, sizeof *vi);
+  for (int i = 0; i <= w->n; i++) w->scr1[i] = w->scr2[i] = 1.0;
+  double dt = w->dt;
+  for (int k = 1; k < w->n_out + 3; k++)
+    for (int ax = 0; ax < SIM_NAXES; ax++) {
+      const sim_axis *a = &w->m->axis[ax];
+      double q0 = qs(w, k, ax), q1 = qs(w, k - 1, ax), q2 = qs(w, k - 2, ax), q3 = qs(w, k - 3, ax);
+      double val[3] = {(q0 - q1) / dt, (q0 - 2 * q1 + q2) / (dt * dt), (q0 - 3 * q1 + 3 * q2 - q3) / (dt * dt * dt)};
+      double lim[3] = {a->vmax, a->amax, a->jmax};
+      for (int kind = 0; kind < 3; kind++) {
+        if (!(fabs(val[kind]) > lim[kind])) continue;
+        double ratio = fabs(val[kind]) / lim[kind];
+        vi->count++;
+        if (ratio > vi->ratio) *vi = (violation){vi->count, ratio, ax, kind, k, val[kind], lim[kind]};
+        mark(w, k, kind, 1.0 / ratio);
+      }
+    }
+}
+
+static void apply_marks(feed_ws *w) {
+  for (int i = 0; i <= w->n; i++) {
+    w->vscale[i] *= w->scr1[i];
+    w->ascale[i] *= w->scr2[i];
+  }
+}
+
+static int limits_error(const feed_ws *w, const violation *vi, dyn_err *err) {
+  static const char *kinds[3] = {"velocity", "acceleration", "jerk"};
+  static const char *units_lin[3] = {"m/s", "m/s^2", "m/s^3"}, *units_rot[3] = {"rad/s", "rad/s^2", "rad/s^3"};
+  const char *unit = sim_axis_is_rotary(vi->axis) ? units_rot[vi->kind] : units_lin[vi->kind];
+  int k = vi->k >= w->n_out ? w->n_out - 1 : vi->k;
+  return dyn_err_set(err, DYN_ESOLVER,
+                     "feed planning: axis %s %s %.6g %s exceeds its limit %g %s at u = %.9g (t = %.4f s) after %d "
+                     "re-plans (%d samples over a limit)",
+                     sim_axis_names[vi->axis], kinds[vi->kind], vi->value, unit, vi->limit, unit, w->u_out[k],
+                     vi->k * w->dt, FEED_REPLAN_MAX, vi->count);
+}
+
+static int plan(feed_ws *w, dyn_err *err) {
+  int rc = feed_table_build(w, err);
+  if (rc) return rc;
+  feed_table_limits(w);
+  feed_profile_window(w);
+  for (int it = 0;; it++) {
+    feed_profile_nodes(w);
+    rc = feed_profile_sample(w, err);
+    if (!rc) rc = samples_ik(w, err);
+    if (rc) return rc;
+    violation vi;
+    verify(w, &vi);
+    if (vi.count == 0) return DYN_OK;
+    if (it == FEED_REPLAN_MAX) return limits_error(w, &vi, err);
+    apply_marks(w);
+  }
+}
+
+int sim_feed_plan(const sim_machine *m, const sim_path *path, double feed, double dt, sim_traj *out,
+                  dyn_err *err) {
+  if (out) memset(out, 0, sizeof *out);
+  int rc = check_args(m, path, feed, dt, out, err);
+  if (rc) return rc;
+  feed_ws w;
+  memset(&w, 0, sizeof w);
+  w.m = m;
+  w.path = path;
+  w.feed = feed;
+  w.dt = dt;
+  rc = plan(&w, err);
+  if (!rc) rc = sim_traj_alloc(out, w.n_out, dt, err);
+  if (!rc) {
+    memcpy(out->u, w.u_out, (size_t)w.n_out * sizeof(double));
+    memcpy(out->q, w.q_out, (size_t)w.n_out * SIM_NAXES * sizeof(double));
+  }
+  feed_ws_free(&w);
+  return rc;
+}

@@ -1,0 +1,143 @@
+/* Feed planner, part 2: the speed profile along the table, its sampling and
+ * the moving-average smoothing (docs/feed-planning.md). */
+#include <float.h>
+#include <math.h>
+#include <stdlib.h>
+
+#include "feed_impl.h"
+
+/* Sliding minimum over [i - r, i + r] (clipped to the array), in place, in
+ * O(n) by van Herk / Gil-Werman: block-wise prefix and suffix minima. */
+static void erode(double *a, int len, int r, double *pre, double *suf) {
+  if (r <= 0) return;
+  int blk = 2 * r + 1;
+  for (int i = 0; i < len; i++) pre[i] = (i % blk == 0) ? a[i] : fmin(pre[i - 1], a[i]);
+  for (int i = len - 1; i >= 0; i--) suf[i] = (i == len - 1 || (i + 1) % blk == 0) ? a[i] : fmin(suf[i + 1], a[i]);
+  for (int i = 0; i < len; i++) {
+    int lo = i - r < 0 ? 0 : i - r, hi = i + r > len - 1 ? len - 1 : i + r;
+    a[i] = fmin(suf[lo], pre[hi]);
+  }
+}
+
+/* Acceleration-limited profile from rest to rest under vl: on each interval
+ * v_{i+1}^2 <= v_i^2 + 2 a h with a the smaller limit of its two nodes. */
+static void forward_backward(const double *vl, const double *al, int n, double h, double *v) {
+  v[0] = 0;
+  for (int i = 0; i < n; i++) v[i + 1] = fmin(vl[i + 1], sqrt(v[i] * v[i] + 2 * fmin(al[i], al[i + 1]) * h));
+  v[n] = 0;
+  for (int i = n - 1; i >= 0; i--) v[i] = fmin(v[i], sqrt(v[i + 1] * v[i + 1] + 2 * fmin(al[i], al[i + 1]) * h));
+}
+
+static int axis_moves(const feed_ws *w, int ax) {
+  double mx = 0;
+  for (int i = 0; i <= w->n; i++) mx = fmax(mx, w->d[0][(size_t)i * SIM_NAXES + ax]);
+  return mx * (w->path->u1 - w->path->u0) > 1e-9;
+}
+
+void feed_profile_window(feed_ws *w) {
+  int n = w->n;
+  forward_backward(w->vlim, w->alim, n, w->h, w->v);
+  double v_peak = 0, j_min = DBL_MAX, t_a = DBL_MAX;
+  for (int i = 0; i <= n; i++) {
+    v_peak = fmax(v_peak, w->v[i]);
+    j_min = fmin(j_min, w->jlim[i]);
+  }
+  for (int ax = 0; ax < SIM_NAXES; ax++)
+    if (axis_moves(w, ax)) t_a = fmin(t_a, w->m->axis[ax].amax / w->m->axis[ax].jmax);
+  /* A window a/j uses the full acceleration; sqrt(v/j) is the time-optimal
+   * one when the speed change v is too small to reach it. */
+  double t = fmin(t_a, sqrt(v_peak / j_min));
+  w->mf = (int)fmax(1.0, round(t / w->dt));
+  t = w->mf * w->dt;
+  for (int i = 0; i <= n; i++) w->alim[i] = fmin(w->alim[i], w->jlim[i] * t);
+  w->reach = (w->mf + 3) * w->dt * v_peak;
+  double r = ceil(w->reach / w->h);
+  w->r_erode = r > n ? n : (int)r;
+}
+
+void feed_profile_nodes(feed_ws *w) {
+  int len = w->n + 1;
+  for (int i = 0; i < len; i++) {
+    w->vl[i] = w->vlim[i] * w->vscale[i];
+    w->al[i] = w->alim[i] * w->ascale[i];
+  }
+  erode(w->vl, len, w->r_erode, w->scr1, w->scr2);
+  erode(w->al, len, w->r_erode, w->scr1, w->scr2);
+  forward_backward(w->vl, w->al, w->n, w->h, w->v);
+}
+
+static int reserve(double **p, int *cap, size_t need, size_t width, dyn_err *err) {
+  if (need <= (size_t)*cap) return DYN_OK;
+  double *np = realloc(*p, need * width * sizeof(double));
+  if (!np) return dyn_err_set(err, DYN_ENOMEM, "feed planning: out of memory for %zu samples", need);
+  *p = np;
+  *cap = (int)need;
+  return DYN_OK;
+}
+
+/* Samples the node profile (constant acceleration on each interval) at
+ * k dt until it is at rest at u1. */
+static void sample_trapezoid(feed_ws *w, int count) {
+  const double *v = w->v;
+  double u0 = w->path->u0, t0 = 0;
+  int i = 0;
+  for (int k = 0; k < count; k++) {
+    double t = k * w->dt;
+    while (i < w->n && t >= t0 + 2 * w->h / (v[i] + v[i + 1])) {
+      t0 += 2 * w->h / (v[i] + v[i + 1]);
+      i++;
+    }
+    if (i >= w->n) {
+      w->s_trap[k] = w->path->u1;
+      continue;
+    }
+    double tau = t - t0, acc = (v[i + 1] * v[i + 1] - v[i] * v[i]) / (2 * w->h);
+    double s = i * w->h + v[i] * tau + 0.5 * acc * tau * tau;
+    s = fmin(fmax(s, i * w->h), (i + 1) * w->h);
+    w->s_trap[k] = u0 + s;
+  }
+  w->s_trap[count - 1] = w->path->u1;
+}
+
+/* Moving average of mf trapezoid samples (at rest before and after): keeps
+ * rest at both ends and the end position, bounds the jerk by the
+ * acceleration change over the window divided by its length. */
+static void smooth(feed_ws *w) {
+  double u0 = w->path->u0, u1 = w->path->u1;
+  int mf = w->mf, nt = w->n_trap;
+  for (int k = 0; k < w->n_out; k++) {
+    double sum = 0;
+    for (int l = 0; l < mf; l++) {
+      int j = k - l;
+      sum += (j < 0 ? u0 : (j >= nt ? u1 : w->s_trap[j])) - u0;
+    }
+    double u = u0 + sum / mf;
+    if (k > 0 && u < w->u_out[k - 1]) u = w->u_out[k - 1];
+    w->u_out[k] = fmin(u, u1);
+  }
+  w->u_out[0] = u0;
+  w->u_out[w->n_out - 1] = u1;
+}
+
+int feed_profile_sample(feed_ws *w, dyn_err *err) {
+  double total = 0;
+  for (int i = 0; i < w->n; i++) total += 2 * w->h / (w->v[i] + w->v[i + 1]);
+  double k = ceil(total / w->dt);
+  if (!(k + w->mf < FEED_SAMPLES_MAX))
+    return dyn_err_set(err, DYN_ERANGE,
+                       "feed planning: the motion would last %.6g s, more than %d samples of %g ms", total,
+                       FEED_SAMPLES_MAX, w->dt * 1e3);
+  w->n_trap = (int)k + 1;
+  w->n_out = w->n_trap + w->mf - 1;
+  int rc = reserve(&w->s_trap, &w->cap_trap, (size_t)w->n_trap, 1, err);
+  if (!rc && w->n_out > w->cap_out) {
+    int cap_u = w->cap_out, cap_q = w->cap_out;
+    rc = reserve(&w->u_out, &cap_u, (size_t)w->n_out, 1, err);
+    if (!rc) rc = reserve(&w->q_out, &cap_q, (size_t)w->n_out, SIM_NAXES, err);
+    if (!rc) w->cap_out = w->n_out;
+  }
+  if (rc) return rc;
+  sample_trapezoid(w, w->n_trap);
+  smooth(w);
+  return DYN_OK;
+}

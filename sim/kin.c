@@ -1,0 +1,228 @@
+/* Kinematics of the [w B A Z b X Y t] tilting-table machine (docs/kinematics.md).
+ *
+ * Chain (bed frame <- workpiece frame):
+ *   p_bed = trans(0,0,Z) trans(a_offset) rotx(A) trans(b_offset) roty(B)
+ *           trans(wp_origin) Rwp p_w,   Rwp = rotx(wx) roty(wy) rotz(wz),
+ * tool tip in the bed frame (X, Y, -L), tool axis (0,0,1) in the bed frame. */
+#include "sim/kin.h"
+
+#include <math.h>
+#include <string.h>
+
+#define DEG_PER_RAD (180.0 / M_PI)
+
+/* ---- small rotations ---------------------------------------------------- */
+
+/* rotx(a) v */
+static sim_vec3 rotx(double c, double s, sim_vec3 v) {
+  return sim_v3(v.x, c * v.y - s * v.z, s * v.y + c * v.z);
+}
+
+/* roty(b) v */
+static sim_vec3 roty(double c, double s, sim_vec3 v) {
+  return sim_v3(c * v.x + s * v.z, v.y, -s * v.x + c * v.z);
+}
+
+/* Rwp = rotx(wx) roty(wy) rotz(wz) as a matrix (the same order in every
+ * function of this file). */
+static sim_mat3 wp_rotation(sim_vec3 w) {
+  double cx = cos(w.x), sx = sin(w.x), cy = cos(w.y), sy = sin(w.y), cz = cos(w.z), sz = sin(w.z);
+  sim_mat3 r = {{{cy * cz, -cy * sz, sy},
+                 {sx * sy * cz + cx * sz, -sx * sy * sz + cx * cz, -sx * cy},
+                 {-cx * sy * cz + sx * sz, cx * sy * sz + sx * cz, cx * cy}}};
+  return r;
+}
+
+/* ---- forward kinematics, closed form ------------------------------------ */
+
+void sim_fk(const sim_kinematics *k, const double q[SIM_NAXES], sim_vec3 *tip, sim_vec3 *axis) {
+  double ca = cos(q[SIM_A]), sa = sin(q[SIM_A]), cb = cos(q[SIM_B]), sb = sin(q[SIM_B]);
+  sim_mat3 rwp = wp_rotation(k->wp_rot);
+  if (tip) {
+    sim_vec3 t = sim_v3(q[SIM_X], q[SIM_Y], -k->tool_length - q[SIM_Z]);
+    sim_vec3 v = rotx(ca, -sa, sim_v3_sub(t, k->a_offset));
+    v = roty(cb, -sb, sim_v3_sub(v, k->b_offset));
+    *tip = sim_m3_apply_t(&rwp, sim_v3_sub(v, k->wp_origin));
+  }
+  if (axis) *axis = sim_m3_apply_t(&rwp, sim_v3(-ca * sb, sa, ca * cb));
+}
+
+/* ---- forward kinematics through 4x4 homogeneous transforms --------------- */
+
+typedef struct hmat {
+  double m[4][4];
+} hmat;
+
+static hmat h_identity(void) {
+  hmat h;
+  memset(&h, 0, sizeof h);
+  for (int i = 0; i < 4; i++) h.m[i][i] = 1.0;
+  return h;
+}
+
+static hmat h_trans(sim_vec3 t) {
+  hmat h = h_identity();
+  h.m[0][3] = t.x;
+  h.m[1][3] = t.y;
+  h.m[2][3] = t.z;
+  return h;
+}
+
+static hmat h_rot(int axis, double ang) {
+  hmat h = h_identity();
+  double c = cos(ang), s = sin(ang);
+  int i = (axis + 1) % 3, j = (axis + 2) % 3; /* x: (y,z), y: (z,x), z: (x,y) */
+  h.m[i][i] = c;
+  h.m[i][j] = -s;
+  h.m[j][i] = s;
+  h.m[j][j] = c;
+  return h;
+}
+
+static hmat h_mul(hmat a, hmat b) {
+  hmat c;
+  for (int i = 0; i < 4; i++)
+    for (int j = 0; j < 4; j++) {
+      double s = 0;
+      for (int l = 0; l < 4; l++) s += a.m[i][l] * b.m[l][j];
+      c.m[i][j] = s;
+    }
+  return c;
+}
+
+/* Inverse of a rigid transform [R t; 0 1]: [R^T -R^T t; 0 1]. */
+static hmat h_rigid_inverse(hmat a) {
+  hmat b = h_identity();
+  for (int i = 0; i < 3; i++) {
+    for (int j = 0; j < 3; j++) b.m[i][j] = a.m[j][i];
+    b.m[i][3] = -(a.m[0][i] * a.m[0][3] + a.m[1][i] * a.m[1][3] + a.m[2][i] * a.m[2][3]);
+  }
+  return b;
+}
+
+static sim_vec3 h_apply(hmat a, sim_vec3 v, double w) {
+  double in[4] = {v.x, v.y, v.z, w}, out[3];
+  for (int i = 0; i < 3; i++) out[i] = a.m[i][0] * in[0] + a.m[i][1] * in[1] + a.m[i][2] * in[2] + a.m[i][3] * in[3];
+  return sim_v3(out[0], out[1], out[2]);
+}
+
+void sim_fk_transforms(const sim_kinematics *k, const double q[SIM_NAXES], sim_vec3 *tip, sim_vec3 *axis) {
+  /* workpiece side: bed <- workpiece */
+  hmat wp = h_mul(h_rot(0, k->wp_rot.x), h_mul(h_rot(1, k->wp_rot.y), h_rot(2, k->wp_rot.z)));
+  hmat t = h_trans(sim_v3(0, 0, q[SIM_Z]));
+  t = h_mul(t, h_trans(k->a_offset));
+  t = h_mul(t, h_rot(0, q[SIM_A]));
+  t = h_mul(t, h_trans(k->b_offset));
+  t = h_mul(t, h_rot(1, q[SIM_B]));
+  t = h_mul(t, h_trans(k->wp_origin));
+  t = h_mul(t, wp);
+  /* tool side: bed <- tool, T40 trans(X,0,0) T54 trans(0,Y,0), Pt = (0,0,-L) */
+  hmat tool = h_mul(h_trans(sim_v3(q[SIM_X], 0, 0)), h_trans(sim_v3(0, q[SIM_Y], 0)));
+  hmat w_from_tool = h_mul(h_rigid_inverse(t), tool);
+  if (tip) *tip = h_apply(w_from_tool, sim_v3(0, 0, -k->tool_length), 1.0);
+  if (axis) *axis = h_apply(w_from_tool, sim_v3(0, 0, 1), 0.0);
+}
+
+/* ---- inverse kinematics -------------------------------------------------- */
+
+/* x shifted by a whole number of turns to lie nearest to ref. */
+static double nearest_turn(double x, double ref) { return x + 2.0 * M_PI * round((ref - x) / (2.0 * M_PI)); }
+
+/* x in (-pi, pi]. */
+static double wrap_pi(double x) {
+  double y = x - 2.0 * M_PI * floor((x + M_PI) / (2.0 * M_PI));
+  return y <= -M_PI ? y + 2.0 * M_PI : y;
+}
+
+static int in_travel(const sim_axis *a, double v) { return v >= a->travel_min && v <= a->travel_max; }
+
+/* Without a previous point: x or x + 2 pi n, the one inside the travel of a
+ * with the smallest magnitude (|x + 2 pi n| is convex in n, so the clamped
+ * unconstrained minimiser is it); x itself if no turn is inside. */
+static double into_travel(const sim_axis *a, double x) {
+  if (in_travel(a, x)) return x;
+  double n_lo = ceil((a->travel_min - x) / (2.0 * M_PI)), n_hi = floor((a->travel_max - x) / (2.0 * M_PI));
+  if (n_lo > n_hi) return x;
+  double n = round(-x / (2.0 * M_PI));
+  n = n < n_lo ? n_lo : (n > n_hi ? n_hi : n);
+  return x + 2.0 * M_PI * n;
+}
+
+/* Linear axes for given rotary angles by inverting the chain:
+ * (X, Y, -L - Z) = a + rotx(A) (b + roty(B) (o + Rwp p_w)). */
+static void linear_axes(const sim_kinematics *k, const sim_mat3 *rwp, sim_vec3 tip, double q[SIM_NAXES]) {
+  sim_vec3 v = sim_v3_add(sim_m3_apply(rwp, tip), k->wp_origin);
+  v = sim_v3_add(roty(cos(q[SIM_B]), sin(q[SIM_B]), v), k->b_offset);
+  v = sim_v3_add(rotx(cos(q[SIM_A]), sin(q[SIM_A]), v), k->a_offset);
+  q[SIM_X] = v.x;
+  q[SIM_Y] = v.y;
+  q[SIM_Z] = -k->tool_length - v.z;
+}
+
+/* First axis of q outside its travel, or -1. */
+static int travel_violation(const sim_machine *m, const double q[SIM_NAXES]) {
+  for (int i = 0; i < SIM_NAXES; i++)
+    if (!in_travel(&m->axis[i], q[i])) return i;
+  return -1;
+}
+
+static int travel_error(const sim_machine *m, const double q[SIM_NAXES], int ax, dyn_err *err) {
+  const sim_axis *a = &m->axis[ax];
+  double s = sim_axis_is_rotary(ax) ? DEG_PER_RAD : 1e3;
+  const char *unit = sim_axis_is_rotary(ax) ? "deg" : "mm";
+  return dyn_err_set(err, DYN_ETRAVEL, "IK: axis %s = %.3f %s outside travel %g .. %g %s", sim_axis_names[ax],
+                     q[ax] * s, unit, a->travel_min * s, a->travel_max * s, unit);
+}
+
+static int check_inputs(sim_vec3 tip, sim_vec3 axis, dyn_err *err) {
+  double n = sim_v3_norm(axis);
+  if (!isfinite(tip.x) || !isfinite(tip.y) || !isfinite(tip.z))
+    return dyn_err_set(err, DYN_EINVAL, "IK: tool tip (%g, %g, %g) mm is not finite", tip.x * 1e3, tip.y * 1e3,
+                       tip.z * 1e3);
+  if (!(n > 0) || !isfinite(n))
+    return dyn_err_set(err, DYN_EINVAL, "IK: tool axis (%g, %g, %g) is not a usable direction", axis.x, axis.y,
+                       axis.z);
+  return DYN_OK;
+}
+
+int sim_ik(const sim_machine *m, sim_vec3 tip, sim_vec3 axis, const double *q_prev, double q[SIM_NAXES],
+           dyn_err *err) {
+  int rc = check_inputs(tip, axis, err);
+  if (rc) return rc;
+  sim_mat3 rwp = wp_rotation(m->kin.wp_rot);
+  sim_vec3 kt = sim_m3_apply(&rwp, sim_v3_unit(axis)); /* = (-cA sB, sA, cA cB) */
+  double cos_a = hypot(kt.x, kt.z);
+  double a1 = atan2(kt.y, cos_a);
+  if (cos_a < SIM_IK_SINGULAR_COS_DEFAULT)
+    return dyn_err_set(err, DYN_ESINGULAR,
+                       "IK: tool axis at A = %.3f deg (|cos A| = %.2g < %g): rotary axis B is undetermined "
+                       "(singularity)",
+                       a1 * DEG_PER_RAD, cos_a, SIM_IK_SINGULAR_COS_DEFAULT);
+  double b1 = atan2(-kt.x, kt.z);
+  /* the two branches: (A, B) with cos A > 0 and (pi - A, B + pi) with cos A < 0 */
+  double cand[2][SIM_NAXES] = {{0, 0, 0, a1, b1}, {0, 0, 0, wrap_pi(M_PI - a1), wrap_pi(b1 + M_PI)}};
+  int best = -1;
+  if (q_prev) {
+    double dist[2];
+    for (int c = 0; c < 2; c++) {
+      cand[c][SIM_A] = nearest_turn(cand[c][SIM_A], q_prev[SIM_A]);
+      cand[c][SIM_B] = nearest_turn(cand[c][SIM_B], q_prev[SIM_B]);
+      dist[c] = fabs(cand[c][SIM_A] - q_prev[SIM_A]) + fabs(cand[c][SIM_B] - q_prev[SIM_B]);
+    }
+    best = dist[1] < dist[0] ? 1 : 0;
+    linear_axes(&m->kin, &rwp, tip, cand[best]);
+    int ax = travel_violation(m, cand[best]);
+    if (ax >= 0) return travel_error(m, cand[best], ax, err);
+  } else {
+    for (int c = 0; c < 2; c++) {
+      cand[c][SIM_A] = into_travel(&m->axis[SIM_A], cand[c][SIM_A]);
+      cand[c][SIM_B] = into_travel(&m->axis[SIM_B], cand[c][SIM_B]);
+      linear_axes(&m->kin, &rwp, tip, cand[c]);
+      if (travel_violation(m, cand[c]) < 0 && (best < 0 || fabs(cand[c][SIM_A]) < fabs(cand[best][SIM_A])))
+        best = c;
+    }
+    if (best < 0) return travel_error(m, cand[0], travel_violation(m, cand[0]), err);
+  }
+  memcpy(q, cand[best], sizeof cand[best]);
+  return DYN_OK;
+}
