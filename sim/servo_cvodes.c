@@ -1,0 +1,190 @@
+/* CVODES reference integrator of the servo plant: BDF with the exact dense
+ * Jacobian of the current mode, root functions on every mode boundary,
+ * re-initialised at each controller sample (the held torque command changes
+ * there) and at each mode switch (the right-hand side changes there). */
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include <cvodes/cvodes.h>
+#include <nvector/nvector_serial.h>
+#include <sundials/sundials_context.h>
+#include <sunlinsol/sunlinsol_dense.h>
+#include <sunmatrix/sunmatrix_dense.h>
+
+#include "servo_impl.h"
+
+#define CV_MAX_STEPS 200000
+
+struct srv_cv {
+  SUNContext ctx;
+  void *mem;
+  N_Vector y, atol;
+  SUNMatrix J;
+  SUNLinearSolver LS;
+  srv_plant *p;
+  int region[SRV_NELEM];
+  double M[SRV_ZMAX * SRV_ZMAX];
+  double u, t;
+  int nroot;
+  int root_elem[2 * SRV_NELEM];
+  int root_hi[2 * SRV_NELEM];
+  char msg[256];
+};
+
+static int rhs(sunrealtype t, N_Vector y, N_Vector yd, void *ud) {
+  (void)t;
+  srv_cv *cv = ud;
+  int n = cv->p->n, w = n + 2;
+  const double *x = N_VGetArrayPointer(y);
+  double *dx = N_VGetArrayPointer(yd);
+  for (int i = 0; i < n; i++) {
+    const double *row = cv->M + i * w;
+    double s = row[n] * cv->u + row[n + 1];
+    for (int j = 0; j < n; j++) s += row[j] * x[j];
+    dx[i] = s;
+  }
+  return 0;
+}
+
+static int jac(sunrealtype t, N_Vector y, N_Vector fy, SUNMatrix J, void *ud, N_Vector t1, N_Vector t2,
+               N_Vector t3) {
+  (void)t, (void)y, (void)fy, (void)t1, (void)t2, (void)t3;
+  srv_cv *cv = ud;
+  int n = cv->p->n, w = n + 2;
+  for (int i = 0; i < n; i++)
+    for (int j = 0; j < n; j++) SM_ELEMENT_D(J, i, j) = cv->M[i * w + j];
+  return 0;
+}
+
+static int roots(sunrealtype t, N_Vector y, sunrealtype *g, void *ud) {
+  (void)t;
+  srv_cv *cv = ud;
+  const double *x = N_VGetArrayPointer(y);
+  for (int r = 0; r < cv->nroot; r++) {
+    double lo, hi;
+    int e = cv->root_elem[r];
+    srv_elem_bounds(cv->p, e, &lo, &hi);
+    g[r] = srv_elem_value(cv->p, e, x) - (cv->root_hi[r] ? hi : lo);
+  }
+  return 0;
+}
+
+/* CVODES would print its messages; the library never prints, so keep it. */
+static void on_error(int code, const char *module, const char *function, char *msg, void *ud) {
+  srv_cv *cv = ud;
+  snprintf(cv->msg, sizeof cv->msg, "%s %s (%d): %s", module, function, code, msg);
+}
+
+/* Absolute tolerances per state: a position tolerance in load units, scaled
+ * to each body by its ratio; speeds per millisecond; torque in N m. */
+static void set_atol(srv_cv *cv, double atol) {
+  const srv_plant *p = cv->p;
+  double *a = N_VGetArrayPointer(cv->atol), scale[3];
+  scale[p->nbody - 1] = 1.0;
+  for (int i = p->ntrans - 1; i >= 0; i--) scale[p->trans[i].b1] = scale[p->trans[i].b2] / p->trans[i].a1;
+  for (int b = 0; b < p->nbody; b++) {
+    a[2 * b] = atol * scale[b];
+    a[2 * b + 1] = atol * scale[b] * 1e3;
+  }
+  a[p->n - 1] = atol * 1e3;
+}
+
+static int setup(srv_cv *cv, const double *x0, double t0, double rtol, double atol) {
+  int n = cv->p->n;
+  if (SUNContext_Create(NULL, &cv->ctx)) return -1;
+  cv->y = N_VNew_Serial(n, cv->ctx);
+  cv->atol = N_VNew_Serial(n, cv->ctx);
+  cv->J = SUNDenseMatrix(n, n, cv->ctx);
+  if (!cv->y || !cv->atol || !cv->J) return -1;
+  cv->LS = SUNLinSol_Dense(cv->y, cv->J, cv->ctx);
+  cv->mem = CVodeCreate(CV_BDF, cv->ctx);
+  if (!cv->LS || !cv->mem) return -1;
+  memcpy(N_VGetArrayPointer(cv->y), x0, sizeof(double) * n);
+  set_atol(cv, atol);
+  if (CVodeInit(cv->mem, rhs, t0, cv->y) || CVodeSVtolerances(cv->mem, rtol, cv->atol) ||
+      CVodeSetUserData(cv->mem, cv) || CVodeSetErrHandlerFn(cv->mem, on_error, cv) ||
+      CVodeSetLinearSolver(cv->mem, cv->LS, cv->J) || CVodeSetJacFn(cv->mem, jac) ||
+      CVodeSetMaxNumSteps(cv->mem, CV_MAX_STEPS))
+    return -1;
+  if (cv->nroot > 0 && (CVodeRootInit(cv->mem, cv->nroot, roots) || CVodeSetNoInactiveRootWarn(cv->mem)))
+    return -1;
+  return 0;
+}
+
+int srv_cv_create(srv_cv **out, srv_plant *p, const double *x0, double t0, double rtol, double atol,
+                  dyn_err *err) {
+  srv_cv *cv = calloc(1, sizeof *cv);
+  *out = NULL;
+  if (!cv) return dyn_err_set(err, DYN_ENOMEM, "servo: out of memory for CVODES");
+  cv->p = p;
+  cv->t = t0;
+  for (int e = 0; e < p->nelem; e++)
+    if (p->can_switch[e])
+      for (int hi = 0; hi < 2; hi++) {
+        cv->root_elem[cv->nroot] = e;
+        cv->root_hi[cv->nroot++] = hi;
+      }
+  if (setup(cv, x0, t0, rtol, atol)) {
+    int rc = dyn_err_set(err, DYN_ESOLVER, "servo: CVODES set-up failed%s%s", cv->msg[0] ? ": " : "", cv->msg);
+    srv_cv_free(&cv);
+    return rc;
+  }
+  *out = cv;
+  return DYN_OK;
+}
+
+/* Applies the root crossings just returned: +1 up, -1 down, one region. */
+static void switch_modes(srv_cv *cv, long *nswitch) {
+  int info[2 * SRV_NELEM];
+  CVodeGetRootInfo(cv->mem, info);
+  for (int r = 0; r < cv->nroot; r++) {
+    if (!info[r]) continue;
+    int e = cv->root_elem[r], to = cv->region[e] + (info[r] > 0 ? 1 : -1);
+    if (to < 0 || to > 2) continue;
+    /* only the boundary of the current region counts */
+    if ((cv->root_hi[r] && cv->region[e] + (info[r] > 0 ? 0 : -1) != 1) ||
+        (!cv->root_hi[r] && cv->region[e] + (info[r] > 0 ? 1 : 0) != 1))
+      continue;
+    cv->region[e] = to;
+    (*nswitch)++;
+  }
+}
+
+int srv_cv_step(srv_cv *cv, double *x, int *region, double u, double h, long *nswitch, dyn_err *err) {
+  int n = cv->p->n;
+  double target = cv->t + h, tret = cv->t;
+  memcpy(cv->region, region, sizeof cv->region);
+  memcpy(N_VGetArrayPointer(cv->y), x, sizeof(double) * n);
+  cv->u = u;
+  srv_system(cv->p, cv->region, cv->M);
+  while (tret < target) {
+    if (CVodeReInit(cv->mem, tret, cv->y) || CVodeSetStopTime(cv->mem, target))
+      return dyn_err_set(err, DYN_ESOLVER, "servo: CVODES re-initialisation failed: %s", cv->msg);
+    int flag = CVode(cv->mem, target, cv->y, &tret, CV_NORMAL);
+    if (flag < 0) return dyn_err_set(err, DYN_ESOLVER, "servo: CVODES failed at t=%.9g s: %s", tret, cv->msg);
+    if (flag == CV_ROOT_RETURN) {
+      switch_modes(cv, nswitch);
+      srv_system(cv->p, cv->region, cv->M);
+    } else {
+      tret = target;
+    }
+  }
+  cv->t = target;
+  memcpy(x, N_VGetArrayPointer(cv->y), sizeof(double) * n);
+  memcpy(region, cv->region, sizeof cv->region);
+  return DYN_OK;
+}
+
+void srv_cv_free(srv_cv **cvp) {
+  if (!cvp || !*cvp) return;
+  srv_cv *cv = *cvp;
+  if (cv->mem) CVodeFree(&cv->mem);
+  if (cv->LS) SUNLinSolFree(cv->LS);
+  if (cv->J) SUNMatDestroy(cv->J);
+  if (cv->y) N_VDestroy(cv->y);
+  if (cv->atol) N_VDestroy(cv->atol);
+  if (cv->ctx) SUNContext_Free(&cv->ctx);
+  free(cv);
+  *cvp = NULL;
+}

@@ -1,0 +1,97 @@
+/* Matrix exponential of a small dense matrix: scaling and squaring with the
+ * (6,6) diagonal Pade approximant (Golub & Van Loan, Matrix Computations,
+ * Alg. 11.3.1). With ||A/2^s||_inf <= 1/2 the approximant's relative error
+ * bound is 3.4e-16, i.e. at the level of rounding. */
+#include "servo_impl.h"
+
+#include <math.h>
+#include <string.h>
+
+#define ZZ (SRV_ZMAX * SRV_ZMAX)
+
+static void matmul(const double *A, const double *B, int n, double *C) {
+  for (int i = 0; i < n; i++)
+    for (int j = 0; j < n; j++) {
+      double s = 0;
+      for (int k = 0; k < n; k++) s += A[i * n + k] * B[k * n + j];
+      C[i * n + j] = s;
+    }
+}
+
+static double norm_inf(const double *A, int n) {
+  double m = 0;
+  for (int i = 0; i < n; i++) {
+    double s = 0;
+    for (int j = 0; j < n; j++) s += fabs(A[i * n + j]);
+    if (s > m) m = s;
+  }
+  return m;
+}
+
+/* Solves D X = N in place (N becomes X) by LU with partial pivoting; D is
+ * destroyed. D = I - A/2 + ... is well conditioned for ||A|| <= 1/2. */
+static void solve(double *D, double *N, int n) {
+  for (int k = 0; k < n; k++) {
+    int piv = k;
+    for (int i = k + 1; i < n; i++)
+      if (fabs(D[i * n + k]) > fabs(D[piv * n + k])) piv = i;
+    if (piv != k)
+      for (int j = 0; j < n; j++) {
+        double t = D[k * n + j];
+        D[k * n + j] = D[piv * n + j];
+        D[piv * n + j] = t;
+        t = N[k * n + j];
+        N[k * n + j] = N[piv * n + j];
+        N[piv * n + j] = t;
+      }
+    for (int i = k + 1; i < n; i++) {
+      double l = D[i * n + k] / D[k * n + k];
+      if (l == 0) continue;
+      for (int j = k; j < n; j++) D[i * n + j] -= l * D[k * n + j];
+      for (int j = 0; j < n; j++) N[i * n + j] -= l * N[k * n + j];
+    }
+  }
+  for (int k = n - 1; k >= 0; k--)
+    for (int j = 0; j < n; j++) {
+      double s = N[k * n + j];
+      for (int i = k + 1; i < n; i++) s -= D[k * n + i] * N[i * n + j];
+      N[k * n + j] = s / D[k * n + k];
+    }
+}
+
+void srv_expm(const double *A, int n, double t, double *E) {
+  double As[ZZ], X[ZZ], T[ZZ], Nm[ZZ], Dm[ZZ];
+  int nn = n * n;
+  for (int i = 0; i < nn; i++) As[i] = A[i] * t;
+  double nrm = norm_inf(As, n);
+  int s = 0;
+  if (nrm > 0.5) s = (int)ceil(log2(nrm / 0.5));
+  double scale = ldexp(1.0, -s);
+  for (int i = 0; i < nn; i++) As[i] *= scale;
+  const int q = 6;
+  double c = 0.5;
+  memset(Nm, 0, sizeof(double) * nn);
+  memset(Dm, 0, sizeof(double) * nn);
+  for (int i = 0; i < n; i++) Nm[i * n + i] = Dm[i * n + i] = 1.0;
+  memcpy(X, As, sizeof(double) * nn);
+  for (int i = 0; i < nn; i++) {
+    Nm[i] += c * X[i];
+    Dm[i] -= c * X[i];
+  }
+  for (int k = 2; k <= q; k++) {
+    c = c * (q - k + 1) / (k * (2.0 * q - k + 1));
+    matmul(As, X, n, T);
+    memcpy(X, T, sizeof(double) * nn);
+    double sg = (k % 2 == 0) ? 1.0 : -1.0;
+    for (int i = 0; i < nn; i++) {
+      Nm[i] += c * X[i];
+      Dm[i] += sg * c * X[i];
+    }
+  }
+  solve(Dm, Nm, n);
+  for (int k = 0; k < s; k++) {
+    matmul(Nm, Nm, n, T);
+    memcpy(Nm, T, sizeof(double) * nn);
+  }
+  memcpy(E, Nm, sizeof(double) * nn);
+}

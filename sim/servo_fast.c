@@ -1,0 +1,206 @@
+/* Fast integrator: exact discretisation of the piecewise-affine plant.
+ *
+ * Within a mode z(t) = expm(M t) z(0) exactly (z = [x; u; 1], u held). The
+ * map for a whole speed-controller step is computed once per mode and cached.
+ * When the state at the end of the step has left its mode, the step is
+ * scanned at quarter points for the first sub-interval in which an element
+ * leaves its region, the crossing time of each such element is located by
+ * Illinois false position on the exact solution, the earliest crossing is
+ * taken (the state just past it, so the new mode is consistent), and the
+ * rest of the step continues in the new mode. */
+#include "servo_impl.h"
+
+#include <math.h>
+#include <string.h>
+
+#define MAX_SWITCHES_PER_STEP 1000
+#define SCAN_POINTS 4
+
+/* Upper / lower bound of region r of element e (closed regions). */
+static void region_bounds(const srv_plant *p, int e, int r, double *lo, double *hi) {
+  double l, h;
+  srv_elem_bounds(p, e, &l, &h);
+  *lo = r == 0 ? -INFINITY : (r == 1 ? l : h);
+  *hi = r == 2 ? INFINITY : (r == 1 ? h : l);
+}
+
+/* Which side element e has left its region on: +1 above, -1 below, 0 inside. */
+static int outside(const srv_plant *p, int e, int r, const double *x, double *thr) {
+  if (!p->can_switch[e]) return 0;
+  double lo, hi, v = srv_elem_value(p, e, x);
+  region_bounds(p, e, r, &lo, &hi);
+  if (v > hi) {
+    *thr = hi;
+    return 1;
+  }
+  if (v < lo) {
+    *thr = lo;
+    return -1;
+  }
+  return 0;
+}
+
+/* Moves every element into the region that contains its value. */
+static void settle(const srv_plant *p, const double *x, int *region, long *nswitch) {
+  for (int e = 0; e < p->nelem; e++) {
+    double thr;
+    int d;
+    while ((d = outside(p, e, region[e], x, &thr)) != 0) {
+      region[e] += d;
+      (*nswitch)++;
+    }
+  }
+}
+
+/* Rows 0..n-1 of expm(M t): the map z(0) -> x(t). */
+static void map_at(const srv_plant *p, const double *M, double t, double *Phi) {
+  double E[SRV_ZMAX * SRV_ZMAX];
+  int w = p->n + 2;
+  srv_expm(M, w, t, E);
+  memcpy(Phi, E, sizeof(double) * p->n * w);
+}
+
+static const double *cached_map(srv_plant *p, const int *region) {
+  int idx = srv_mode_index(p, region);
+  double *Phi = p->cache + (size_t)idx * p->n * (p->n + 2);
+  if (!p->have[idx]) {
+    double M[SRV_ZMAX * SRV_ZMAX];
+    srv_system(p, region, M);
+    map_at(p, M, p->h_cache, Phi);
+    p->have[idx] = 1;
+  }
+  return Phi;
+}
+
+static void apply(const double *Phi, int n, const double *z, double *x) {
+  int w = n + 2;
+  for (int i = 0; i < n; i++) {
+    const double *row = Phi + i * w;
+    double s = 0;
+    for (int j = 0; j < w; j++) s += row[j] * z[j];
+    x[i] = s;
+  }
+}
+
+static void state_at(const srv_plant *p, const double *M, const double *z, double t, double *x) {
+  double Phi[SRV_NMAX * SRV_ZMAX];
+  map_at(p, M, t, Phi);
+  apply(Phi, p->n, z, x);
+}
+
+/* g(t) = side * (value_e(x(t)) - thr): <= 0 inside, > 0 past the crossing. */
+static double guard(const srv_plant *p, const double *M, const double *z, int e, int side, double thr, double t) {
+  double x[SRV_NMAX];
+  state_at(p, M, z, t, x);
+  return side * (srv_elem_value(p, e, x) - thr);
+}
+
+/* Illinois false position on [a, b] with g(a) <= 0 < g(b); returns the right
+ * end of the final bracket (a time at which the crossing has happened). */
+static double locate(const srv_plant *p, const double *M, const double *z, int e, int side, double thr, double a,
+                     double b, double tol) {
+  double ga = guard(p, M, z, e, side, thr, a), gb = guard(p, M, z, e, side, thr, b);
+  int kept = 0;
+  for (int it = 0; it < 200 && b - a > tol; it++) {
+    double t = (it % 4 == 3) ? 0.5 * (a + b) : a - ga * (b - a) / (gb - ga);
+    if (!(t > a && t < b)) t = 0.5 * (a + b);
+    double g = guard(p, M, z, e, side, thr, t);
+    if (g > 0) {
+      b = t;
+      gb = g;
+      if (kept == -1) ga *= 0.5;
+      kept = -1;
+    } else {
+      a = t;
+      ga = g;
+      if (kept == 1) gb *= 0.5;
+      kept = 1;
+    }
+  }
+  return b;
+}
+
+/* The first scan interval [*ta, *tb] of [0, left] at whose end some element
+ * is outside its region (the end of the step is known to be one). */
+static void first_interval(const srv_plant *p, const double *M, const double *z, const int *region, double left,
+                           double *ta, double *tb) {
+  double x[SRV_NMAX], thr;
+  *ta = 0;
+  for (int i = 1; i < SCAN_POINTS; i++) {
+    double t = left * i / SCAN_POINTS;
+    state_at(p, M, z, t, x);
+    for (int e = 0; e < p->nelem; e++)
+      if (outside(p, e, region[e], x, &thr)) {
+        *tb = t;
+        return;
+      }
+    *ta = t;
+  }
+  *tb = left;
+}
+
+/* Earliest crossing inside [ta, tb]: element, side, time. */
+static double earliest(const srv_plant *p, const double *M, const double *z, const int *region, double ta,
+                       double tb, double tol, int *e_out, int *side_out) {
+  double x[SRV_NMAX], best = tb;
+  state_at(p, M, z, tb, x);
+  *e_out = -1;
+  for (int e = 0; e < p->nelem; e++) {
+    double thr;
+    int side = outside(p, e, region[e], x, &thr);
+    if (!side) continue;
+    double t = locate(p, M, z, e, side, thr, ta, tb, tol);
+    if (*e_out < 0 || t < best) {
+      best = t;
+      *e_out = e;
+      *side_out = side;
+    }
+  }
+  return best;
+}
+
+static int all_inside(const srv_plant *p, const int *region, const double *x) {
+  for (int e = 0; e < p->nelem; e++)
+    if (!srv_elem_inside(p, e, region[e], x)) return 0;
+  return 1;
+}
+
+int srv_fast_step(srv_plant *p, double *x, int *region, double u, double h, double event_tol, long *nswitch,
+                  dyn_err *err) {
+  int n = p->n;
+  double left = h, z[SRV_ZMAX], x1[SRV_NMAX], M[SRV_ZMAX * SRV_ZMAX];
+  settle(p, x, region, nswitch);
+  for (int sw = 0; sw < MAX_SWITCHES_PER_STEP; sw++) {
+    memcpy(z, x, sizeof(double) * n);
+    z[n] = u;
+    z[n + 1] = 1.0;
+    if (left == p->h_cache) {
+      apply(cached_map(p, region), n, z, x1);
+      if (all_inside(p, region, x1)) {
+        memcpy(x, x1, sizeof(double) * n);
+        return DYN_OK;
+      }
+    }
+    srv_system(p, region, M);
+    if (left != p->h_cache) {
+      state_at(p, M, z, left, x1);
+      if (all_inside(p, region, x1)) {
+        memcpy(x, x1, sizeof(double) * n);
+        return DYN_OK;
+      }
+    }
+    double ta, tb;
+    int e, side = 0;
+    first_interval(p, M, z, region, left, &ta, &tb);
+    double t = earliest(p, M, z, region, ta, tb, event_tol, &e, &side);
+    if (e < 0) return dyn_err_set(err, DYN_EINTERNAL, "servo: mode switch detected but not located");
+    state_at(p, M, z, t, x);
+    region[e] += side;
+    (*nswitch)++;
+    settle(p, x, region, nswitch);
+    left -= t;
+    if (left <= 0) return DYN_OK;
+  }
+  return dyn_err_set(err, DYN_ESOLVER, "servo: more than %d friction/backlash mode switches in one %g s step",
+                     MAX_SWITCHES_PER_STEP, h);
+}

@@ -1,0 +1,341 @@
+/* Servo simulation against exact solutions: the linear cascade (no
+ * friction, no backlash) of a linear and a rotary axis against an
+ * independent simulation written here (own plant matrices, own Taylor
+ * scaling-and-squaring matrix exponential, own controller loop); the fast
+ * integrator against CVODES on the same and on nonlinear cases; determinism
+ * over thread counts; the ideal flag and argument errors. */
+#include <math.h>
+#include <stdio.h>
+#include <string.h>
+
+#include "testutil.h"
+#include "sim/servo.h"
+
+#define KV(edge) ((edge) * 1000.0 / 60.0)
+#define DEG (M_PI / 180.0)
+#define NZ 9 /* largest augmented size: 7 states + u + 1 */
+
+static void machine(sim_machine *m) {
+  memset(m, 0, sizeof *m);
+  m->ctl.ipo_cycle = 2e-3;
+  m->ctl.posctrl_cycle = 1e-3;
+  m->ctl.speedctrl_cycle = 125e-6;
+  m->ctl.dead_time = 0.5e-3;
+  for (int i = 0; i < SIM_NAXES; i++) {
+    sim_axis *a = &m->axis[i];
+    a->travel_min = -10;
+    a->travel_max = 10;
+    a->kv = KV(2.5);
+    a->vel_loop = 1;
+    a->t_current = 0.4e-3;
+    a->motor_damping = 0.002;
+    a->encoder = SIM_ENC_LOAD;
+    a->friction_vel = 1e-4;
+  }
+  sim_axis *x = &m->axis[SIM_X];
+  x->kvp = 2.6, x->ti = 13e-3, x->torque_max = 36, x->motor_inertia = 0.0065;
+  x->load_mass = 1200, x->load_damping = 400, x->screw_lead = 10e-3;
+  x->axial_stiffness = 400e6, x->axial_damping = 40000;
+  m->axis[SIM_Y] = m->axis[SIM_Z] = *x;
+  sim_axis *a = &m->axis[SIM_A];
+  a->kvp = 1.3, a->ti = 15e-3, a->torque_max = 20, a->motor_inertia = 0.0025;
+  a->load_mass = 30, a->load_damping = 50, a->friction_vel = 0.01 * DEG;
+  a->gear_ratio = 2, a->gear_stiffness = 20000, a->gear_damping = 4;
+  a->worm_inertia = 0.004, a->worm_damping = 0.01, a->worm_ratio = 90;
+  a->mesh_stiffness = 2e6, a->mesh_damping = 2000;
+  m->axis[SIM_B] = *a;
+}
+
+/* ---- independent reference ------------------------------------------- */
+
+/* Augmented continuous matrix [A B 0; 0 0 0] of the linear cascade's plant,
+ * states linear [th_m w_m x v T], rotary [th_m w_m th_w w_w th_t w_t T]. */
+static int plant_matrix(const sim_axis *a, int rotary, double *Z) {
+  int n = rotary ? 7 : 5, w = n + 2;
+  memset(Z, 0, sizeof(double) * NZ * NZ);
+#define E(i, j) Z[(i) * w + (j)]
+  double Jm = a->motor_inertia, tc = a->t_current;
+  E(0, 1) = 1;
+  E(1, 1) = -a->motor_damping / Jm;
+  E(1, n - 1) = 1 / Jm;
+  E(n - 1, n - 1) = -1 / tc;
+  E(n - 1, n) = 1 / tc;
+  if (!rotary) {
+    double r = a->screw_lead / (2 * M_PI), K = a->axial_stiffness, c = a->axial_damping, M = a->load_mass;
+    /* Jm w' = T - cb w - r (K (r th - x) + c (r w - v)); M v' = K (r th - x) + c (r w - v) - ct v */
+    E(1, 0) += -r * K * r / Jm, E(1, 1) += -r * c * r / Jm, E(1, 2) += r * K / Jm, E(1, 3) += r * c / Jm;
+    E(2, 3) = 1;
+    E(3, 0) = K * r / M, E(3, 1) = c * r / M, E(3, 2) = -K / M, E(3, 3) = (-c - a->load_damping) / M;
+  } else {
+    double g = 1 / a->gear_ratio, q = 1 / a->worm_ratio, kg = a->gear_stiffness, cg = a->gear_damping;
+    double km = a->mesh_stiffness, cm = a->mesh_damping, Jw = a->worm_inertia, Jt = a->load_mass;
+    /* Tg = kg (g th_m - th_w) + cg (g w_m - w_w); Tw = km (q th_w - th_t) + cm (q w_w - w_t) */
+    E(1, 0) += -g * kg * g / Jm, E(1, 1) += -g * cg * g / Jm, E(1, 2) += g * kg / Jm, E(1, 3) += g * cg / Jm;
+    E(2, 3) = 1;
+    E(3, 0) = kg * g / Jw, E(3, 1) = cg * g / Jw, E(3, 2) = (-kg - q * km * q) / Jw;
+    E(3, 3) = (-cg - a->worm_damping - q * cm * q) / Jw, E(3, 4) = q * km / Jw, E(3, 5) = q * cm / Jw;
+    E(4, 5) = 1;
+    E(5, 2) = km * q / Jt, E(5, 3) = cm * q / Jt, E(5, 4) = -km / Jt, E(5, 5) = (-cm - a->load_damping) / Jt;
+  }
+#undef E
+  return n;
+}
+
+/* expm by Taylor series on A t / 2^s with ||.||_1 <= 1/8, 24 terms, squared back. */
+static void taylor_expm(const double *A, int w, double t, double *E) {
+  double X[NZ * NZ], T[NZ * NZ], P[NZ * NZ];
+  double nrm = 0;
+  for (int j = 0; j < w; j++) {
+    double s = 0;
+    for (int i = 0; i < w; i++) s += fabs(A[i * w + j] * t);
+    nrm = fmax(nrm, s);
+  }
+  int s = 0;
+  while (nrm / ldexp(1, s) > 0.125) s++;
+  for (int i = 0; i < w * w; i++) X[i] = A[i] * t / ldexp(1, s);
+  memset(E, 0, sizeof(double) * w * w);
+  memset(P, 0, sizeof(double) * w * w);
+  for (int i = 0; i < w; i++) E[i * w + i] = P[i * w + i] = 1;
+  for (int k = 1; k <= 24; k++) {
+    for (int i = 0; i < w; i++)
+      for (int j = 0; j < w; j++) {
+        double acc = 0;
+        for (int l = 0; l < w; l++) acc += P[i * w + l] * X[l * w + j];
+        T[i * w + j] = acc / k;
+      }
+    memcpy(P, T, sizeof(double) * w * w);
+    for (int i = 0; i < w * w; i++) E[i] += P[i];
+  }
+  for (int q = 0; q < s; q++) {
+    for (int i = 0; i < w; i++)
+      for (int j = 0; j < w; j++) {
+        double acc = 0;
+        for (int l = 0; l < w; l++) acc += E[i * w + l] * E[l * w + j];
+        T[i * w + j] = acc;
+      }
+    memcpy(E, T, sizeof(double) * w * w);
+  }
+}
+
+/* The sampled cascade as docs/servo-model.md states it, on setpoints s
+ * (stride SIM_NAXES), load position out at every position sample. */
+static void reference(const sim_machine *m, int axis, const double *s, int n, double *out) {
+  const sim_axis *a = &m->axis[axis];
+  int rot = sim_axis_is_rotary(axis);
+  static double vset[200000];
+  double Z[NZ * NZ], Phi[NZ * NZ], x[NZ] = {0}, xn[NZ];
+  int ns = plant_matrix(a, rot, Z), w = ns + 2, load = rot ? 4 : 2;
+  double mpl = rot ? a->gear_ratio * a->worm_ratio : 2 * M_PI / a->screw_lead;
+  double Tp = m->ctl.posctrl_cycle, Ts = m->ctl.speedctrl_cycle, S = 0;
+  int kps = (int)lround(Tp / Ts), D = (int)ceil(m->ctl.dead_time / Ts - 1e-9);
+  taylor_expm(Z, w, Ts, Phi);
+  x[load] = s[0];
+  x[0] = s[0] * mpl;
+  if (rot) x[2] = s[0] * a->worm_ratio;
+  assert_true(n <= 200000);
+  for (int k = 0; k < n; k++) {
+    out[k] = x[load];
+    if (k == n - 1) break;
+    double r = s[k * SIM_NAXES];
+    if (a->ffw > 0) { /* position setpoint delayed by ffw_time, linear interpolation */
+      double tt = k * Tp - a->ffw_time;
+      int i = (int)floor(tt / Tp);
+      r = tt <= 0 ? s[0] : s[i * SIM_NAXES] + (tt / Tp - i) * (s[(i + 1) * SIM_NAXES] - s[i * SIM_NAXES]);
+    }
+    int k0 = k > 0 ? k - 1 : 0;
+    double vff = (s[(k + 1) * SIM_NAXES] - s[k0 * SIM_NAXES]) / ((k + 1 - k0) * Tp);
+    vset[k] = (a->kv * (r - x[load]) + a->ffw * vff) * mpl;
+    for (int i = 0; i < kps; i++) {
+      long j = (long)k * kps + i - D;
+      double ws = j < 0 ? 0 : vset[j / kps], e = ws - x[1];
+      S += Ts * e;
+      double u = a->kvp * (e + S / a->ti);
+      assert_true(fabs(u) < a->torque_max);
+      x[ns] = u;
+      x[ns + 1] = 1;
+      for (int p = 0; p < ns; p++) {
+        xn[p] = 0;
+        for (int q = 0; q < w; q++) xn[p] += Phi[p * w + q] * x[q];
+      }
+      memcpy(x, xn, sizeof(double) * ns);
+    }
+  }
+}
+
+/* ---- commands ---------------------------------------------------------- */
+
+/* kind 0: step of h at 10 ms; kind 1: ramp at speed h from 10 ms; kind 2: a
+ * back-and-forth sine of amplitude h (1.5 Hz). */
+static sim_traj command(int axis, int kind, double h, double T) {
+  sim_traj c;
+  int n = (int)lround(T / 2e-3) + 1;
+  assert_int_equal(sim_traj_alloc(&c, n, 2e-3, NULL), DYN_OK);
+  for (int i = 0; i < n; i++) {
+    double t = i * 2e-3;
+    c.u[i] = t;
+    double q = kind == 0 ? (t >= 0.01 ? h : 0) : kind == 1 ? (t > 0.01 ? h * (t - 0.01) : 0)
+                                                           : h * (1 - cos(2 * M_PI * 1.5 * t));
+    c.q[i * SIM_NAXES + axis] = q;
+  }
+  return c;
+}
+
+static double act_buf[200000];
+
+static void check_exact(sim_machine *m, int axis, int kind, double h, const char *what) {
+  sim_traj cmd = command(axis, kind, h, 0.25), sp, act;
+  sim_servo_opts o;
+  sim_servo_opts_default(&o);
+  o.axis_mask = 1u << axis;
+  assert_int_equal(sim_servo_follow(m, &cmd, &o, &sp, &act, NULL), DYN_OK);
+  reference(m, axis, sp.q + axis, sp.n, act_buf);
+  double d = 0;
+  for (int k = 0; k < sp.n; k++) d = fmax(d, fabs(act.q[k * SIM_NAXES + axis] - act_buf[k]));
+  fprintf(stderr, "%s: max |fast - independent LTI| = %.3g\n", what, d);
+  assert_close(d, 0, 1e-9 * (sim_axis_is_rotary(axis) ? 1e-3 : 1), 0, what);
+  sim_traj_free(&cmd);
+  sim_traj_free(&sp);
+  sim_traj_free(&act);
+}
+
+static void test_linear_cascade_exact(void **state) {
+  (void)state;
+  sim_machine m;
+  machine(&m);
+  check_exact(&m, SIM_X, 0, 10e-6, "X 10 um step vs exact LTI (m)");
+  check_exact(&m, SIM_X, 1, 0.05, "X 3 m/min ramp vs exact LTI (m)");
+  check_exact(&m, SIM_A, 0, 0.01 * DEG, "A 0.01 deg step vs exact LTI (rad)");
+  check_exact(&m, SIM_A, 1, 5 * DEG, "A 5 deg/s ramp vs exact LTI (rad)");
+  m.axis[SIM_X].ffw = 1;
+  m.axis[SIM_X].ffw_time = 1.3e-3;
+  check_exact(&m, SIM_X, 2, 1e-3, "X sine with feedforward 1, ffw_time 1.3 ms vs exact LTI (m)");
+  m.ctl.posctrl_cycle = 2e-3;
+  m.ctl.dead_time = 0.3e-3; /* not a multiple of the speed cycle: acts from the next speed sample */
+  check_exact(&m, SIM_X, 2, 1e-3, "X sine, posctrl 2 ms, dead time 0.3 ms vs exact LTI (m)");
+}
+
+/* ---- fast vs CVODES ---------------------------------------------------- */
+
+static void fast_vs_cvodes(const sim_machine *m, int axis, int kind, double h, double T, double rel,
+                           double rtol, const char *what) {
+  sim_traj cmd = command(axis, kind, h, T), a1, a2;
+  sim_servo_opts o;
+  sim_servo_diag d1[SIM_NAXES], d2[SIM_NAXES];
+  dyn_err err;
+  sim_servo_opts_default(&o);
+  o.axis_mask = 1u << axis;
+  o.diag = d1;
+  assert_int_equal(sim_servo_follow(m, &cmd, &o, NULL, &a1, &err), DYN_OK);
+  o.integrator = SIM_SERVO_CVODES;
+  o.cv_rtol = rtol;
+  o.diag = d2;
+  int rc = sim_servo_follow(m, &cmd, &o, NULL, &a2, &err);
+  if (rc) fprintf(stderr, "%s\n", err.msg);
+  assert_int_equal(rc, DYN_OK);
+  double d = 0, span = 0, q0 = a1.q[axis];
+  for (int k = 0; k < a1.n; k++) {
+    d = fmax(d, fabs(a1.q[k * SIM_NAXES + axis] - a2.q[k * SIM_NAXES + axis]));
+    span = fmax(span, fabs(a1.q[k * SIM_NAXES + axis] - q0));
+  }
+  fprintf(stderr, "%s: max |fast - CVODES| = %.3g (%.3g of the motion; switches %ld / %ld)\n", what, d, d / span,
+          d1[axis].mode_switches, d2[axis].mode_switches);
+  assert_close(d / span, 0, rel, 0, what);
+  sim_traj_free(&cmd);
+  sim_traj_free(&a1);
+  sim_traj_free(&a2);
+}
+
+static void test_fast_matches_cvodes_linear(void **state) {
+  (void)state;
+  sim_machine m;
+  machine(&m);
+  fast_vs_cvodes(&m, SIM_X, 0, 0.1e-3, 0.1, 1e-9, 1e-12, "X step, linear, fast vs CVODES");
+  fast_vs_cvodes(&m, SIM_X, 1, 0.05, 0.1, 1e-9, 1e-12, "X ramp, linear, fast vs CVODES");
+  fast_vs_cvodes(&m, SIM_A, 1, 5 * DEG, 0.1, 1e-9, 1e-12, "A ramp, linear, fast vs CVODES");
+}
+
+static void test_fast_matches_cvodes_nonlinear(void **state) {
+  (void)state;
+  sim_machine m;
+  machine(&m);
+  sim_axis *x = &m.axis[SIM_X];
+  x->motor_friction = 0.25, x->load_friction = 500, x->backlash = 20e-6, x->encoder = SIM_ENC_MOTOR;
+  x->backlash_comp = 15e-6;
+  fast_vs_cvodes(&m, SIM_X, 2, 1e-3, 0.8, 1e-9, 1e-11, "X sine with friction and backlash, fast vs CVODES");
+  sim_axis *a = &m.axis[SIM_A];
+  a->motor_friction = 0.15, a->worm_friction = 0.3, a->load_friction = 40, a->backlash = 0.005 * DEG;
+  fast_vs_cvodes(&m, SIM_A, 2, 0.5 * DEG, 0.8, 1e-9, 1e-11, "A sine with friction and backlash, fast vs CVODES");
+}
+
+/* ---- determinism, ideal, arguments ------------------------------------ */
+
+static sim_traj all_axes(double T) {
+  sim_traj c;
+  int n = (int)lround(T / 2e-3) + 1;
+  assert_int_equal(sim_traj_alloc(&c, n, 2e-3, NULL), DYN_OK);
+  for (int i = 0; i < n; i++) {
+    double t = i * 2e-3;
+    c.u[i] = t;
+    for (int ax = 0; ax < SIM_NAXES; ax++)
+      c.q[i * SIM_NAXES + ax] = (ax < SIM_A ? 5e-3 : 2 * DEG) * sin(2 * M_PI * (0.7 + 0.3 * ax) * t);
+  }
+  return c;
+}
+
+static void test_deterministic_over_threads(void **state) {
+  (void)state;
+  sim_machine m;
+  machine(&m);
+  for (int i = 0; i < SIM_NAXES; i++) {
+    m.axis[i].motor_friction = 0.1;
+    m.axis[i].load_friction = sim_axis_is_rotary(i) ? 20 : 100;
+    m.axis[i].backlash = sim_axis_is_rotary(i) ? 0.003 * DEG : 5e-6;
+  }
+  sim_traj cmd = all_axes(1.0), a[3];
+  sim_servo_opts o;
+  sim_servo_opts_default(&o);
+  int threads[3] = {1, 1, 2};
+  for (int r = 0; r < 3; r++) {
+    o.threads = threads[r];
+    assert_int_equal(sim_servo_follow(&m, &cmd, &o, NULL, &a[r], NULL), DYN_OK);
+  }
+  size_t bytes = sizeof(double) * a[0].n * SIM_NAXES;
+  assert_int_equal(memcmp(a[0].q, a[1].q, bytes), 0);
+  assert_int_equal(memcmp(a[0].q, a[2].q, bytes), 0);
+  for (int r = 0; r < 3; r++) sim_traj_free(&a[r]);
+  sim_traj_free(&cmd);
+}
+
+static void test_ideal_and_errors(void **state) {
+  (void)state;
+  sim_machine m;
+  machine(&m);
+  sim_traj cmd = all_axes(0.1), sp, act;
+  sim_servo_opts o;
+  sim_servo_opts_default(&o);
+  o.ideal = 1;
+  assert_int_equal(sim_servo_follow(&m, &cmd, &o, &sp, &act, NULL), DYN_OK);
+  assert_int_equal(sp.n, (cmd.n - 1) * 2 + 1);
+  assert_int_equal(memcmp(sp.q, act.q, sizeof(double) * sp.n * SIM_NAXES), 0);
+  assert_int_equal(memcmp(sp.u, act.u, sizeof(double) * sp.n), 0);
+  sim_traj_free(&sp);
+  sim_traj_free(&act);
+  dyn_err err;
+  assert_int_equal(sim_servo_follow(&m, NULL, NULL, NULL, &act, &err), DYN_EINVAL);
+  m.axis[SIM_Y].motor_inertia = 0;
+  assert_int_equal(sim_servo_follow(&m, &cmd, NULL, NULL, &act, &err), DYN_EINVAL);
+  assert_non_null(strstr(err.msg, "Y.motor_inertia"));
+  assert_null(act.q);
+  sim_traj_free(&cmd);
+}
+
+int main(void) {
+  const struct CMUnitTest tests[] = {
+      cmocka_unit_test(test_linear_cascade_exact),
+      cmocka_unit_test(test_fast_matches_cvodes_linear),
+      cmocka_unit_test(test_fast_matches_cvodes_nonlinear),
+      cmocka_unit_test(test_deterministic_over_threads),
+      cmocka_unit_test(test_ideal_and_errors),
+  };
+  return cmocka_run_group_tests(tests, NULL, NULL);
+}
