@@ -2,7 +2,13 @@
 #ifndef DYNACC_CLI_H
 #define DYNACC_CLI_H
 
+#include <stdio.h>
+
+#include "dynacc/err.h"
+#include "sim/machine.h"
+
 #define CLI_EXIT_USAGE 2
+#define CLI_MAX_SETS 256
 
 typedef struct cli_command {
   const char *name;
@@ -12,6 +18,47 @@ typedef struct cli_command {
 
 const cli_command *cli_commands(int *n);
 
+/* The options every machine-reading command shares. */
+typedef struct cli_machine_args {
+  const char *case_spec;              /* positional CASE, NULL = embedded default */
+  const char *sets[CLI_MAX_SETS];     /* --set assignments, in order */
+  int nsets;
+} cli_machine_args;
+
+/* Records one --set; returns 0, or prints an error and returns CLI_EXIT_USAGE. */
+int cli_add_set(cli_machine_args *a, const char *assignment);
+
+/* Loads the case and applies the --set list left to right. Prints the
+ * message and returns the exit code on failure, 0 on success. */
+int cli_load_machine(const cli_machine_args *a, sim_machine *m);
+
+/* Prints "dynacc: MESSAGE" on stderr and returns the exit code of err->code. */
+int cli_fail(const dyn_err *err);
+
+/* Prints "dynacc CMD: MESSAGE" and a hint, returns CLI_EXIT_USAGE. */
+int cli_usage_error(const char *cmd, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
+
+/* Parses a number option; on failure prints a usage error naming the option
+ * and the allowed range and returns CLI_EXIT_USAGE. */
+int cli_parse_double(const char *cmd, const char *opt, const char *text, double lo, double hi, double *out);
+
+/* Parses --piece s|cone|circle. */
+int cli_parse_piece(const char *cmd, const char *text, int *piece);
+
+/* Writes a file atomically through writer(stream, ctx, err), which returns
+ * a dyn_status and fills err on failure; prints the message and returns the
+ * exit code on failure, 0 on success. path "-" writes to stdout. Nothing is
+ * left behind at path on failure. */
+typedef int (*cli_writer)(FILE *out, const void *ctx, dyn_err *err);
+int cli_write_file(const char *path, cli_writer writer, const void *ctx);
+
+/* rc as a writer result: 0, or rc with err set to "write error". */
+int cli_io_status(int rc, dyn_err *err);
+
 int cmd_help(int argc, char **argv);
+int cmd_simulate(int argc, char **argv);
+int cmd_case(int argc, char **argv);
+int cmd_points(int argc, char **argv);
+int cmd_post(int argc, char **argv);
 
 #endif

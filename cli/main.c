@@ -7,6 +7,10 @@
 #include "cli.h"
 
 static const cli_command commands[] = {
+  {"simulate", cmd_simulate, "simulate cutting a test piece; contour error per zone"},
+  {"case", cmd_case, "print the resolved machine description"},
+  {"points", cmd_points, "export the measuring plan (CSV) for programming a CMM"},
+  {"post", cmd_post, "write the axis program (inverse kinematics) as CSV"},
   {"help", cmd_help, "show help for a command"},
 };
 static const int ncommands = sizeof commands / sizeof commands[0];

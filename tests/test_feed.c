@@ -87,9 +87,9 @@ static line_ctx LINE_XY = {{0.02, 0.03, 0.01}, {0.8, 0.6, 0}};
 static circle_ctx CIRCLE = {{0.153, 0.097, 0.01}, 0.05};
 static tilt_ctx TILT = {{0.103, 0.097, 0.015}, 20 * DEG, 0.05, 25 * DEG, 0.04};
 
-static sim_path line_path(line_ctx *c, double len) { return (sim_path){line_eval, c, 0, len, -1}; }
-static sim_path circle_path(void) { return (sim_path){circle_eval, &CIRCLE, 0, 2 * M_PI, -1}; }
-static sim_path tilt_path(void) { return (sim_path){tilt_eval, &TILT, 0, 0.1, -1}; }
+static sim_path line_path(line_ctx *c, double len) { return (sim_path){line_eval, c, 0, len, -1, 0}; }
+static sim_path circle_path(void) { return (sim_path){circle_eval, &CIRCLE, 0, 2 * M_PI, -1, 0}; }
+static sim_path tilt_path(void) { return (sim_path){tilt_eval, &TILT, 0, 0.1, -1, 0}; }
 
 /* ---- checks --------------------------------------------------------------- */
 
@@ -335,7 +335,7 @@ static void test_errors(void **state) {
   assert_non_null(strstr(err.msg, "interpolation cycle"));
   assert_null(t.u);
 
-  sim_path ps = {singular_eval, NULL, 0, 1, -1};
+  sim_path ps = {singular_eval, NULL, 0, 1, -1, 0};
   assert_int_equal(sim_feed_plan(&m, &ps, 0.01, 0.002, &t, &err), DYN_ESINGULAR);
   assert_non_null(strstr(err.msg, "feed planning: path at u = 0.45"));
   assert_non_null(strstr(err.msg, "(tip 159.00"));

@@ -20,6 +20,11 @@ typedef struct sim_path {
   const void *ctx;    /* passed to eval; owned by whoever built the path */
   double u0, u1;      /* parameter range, u0 < u1, traversed from u0 to u1 */
   int surface;        /* index of the piece surface this pass cuts, -1 for none (circle) */
+  int reversed;       /* 1: the pass runs along its surface from the surface's u1 to u0; the path
+                         parameter p in [u0, u1] is then at surface parameter u0 + u1 - p */
 } sim_path;
+
+/* The path parameter at which the pass is at surface parameter u. */
+static inline double sim_path_param_of(const sim_path *p, double u) { return p->reversed ? p->u0 + p->u1 - u : u; }
 
 #endif

@@ -1,0 +1,185 @@
+/* dynacc simulate: the forward model on a case, per-zone contour error. */
+#include <getopt.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include <cjson/cJSON.h>
+
+#include "cli.h"
+#include "plot.h"
+#include "sim/meas.h"
+#include "sim/simulate.h"
+#include "sim/trace.h"
+
+static const char usage[] =
+    "usage: dynacc simulate [CASE] [--piece s|cone|circle] [--set AXIS.PARAM=VALUE]...\n"
+    "                       [--feed MM_PER_MIN] [--out FILE.csv] [--json] [--trace FILE.csv]\n"
+    "                       [--png FILE.png] [--ideal] [--noise-um S --seed N]\n"
+    "                       [--radius MM] [--plane xy|yz|zx] [--direction ccw|cw]\n"
+    "\n"
+    "Simulates machining the test piece on the machine CASE (default: the embedded\n"
+    "default case) and prints the contour error per zone.\n"
+    "  --piece P        s (ISO 10791-7 S piece, default), cone (NAS 979), circle (ISO 230-4)\n"
+    "  --set A.P=V      override a parameter (repeatable, left to right); A.P*=F scales it\n"
+    "  --feed F         programmed feed, mm/min (same as --set process.feed_mm_min=F)\n"
+    "  --out FILE.csv   write the measured-data CSV (surface,point,zone,x,y,z,dev_um,geom_um,i,j,k)\n"
+    "  --json           print a JSON summary instead of the table\n"
+    "  --trace FILE.csv write commanded and actual axis positions per position-control cycle\n"
+    "  --png FILE.png   draw the contour error over the piece, zones marked\n"
+    "  --ideal          ideal axes (actual = commanded): only the flank-milling principle error\n"
+    "  --noise-um S     add normal measurement noise of standard deviation S um to dev_um\n"
+    "  --seed N         seed of the noise (default 1); same seed, same noise\n"
+    "  --radius MM, --plane P, --direction D   circle test settings (circle.radius_mm, ...)\n";
+
+typedef struct sim_cli_opts {
+  cli_machine_args margs;
+  sim_run_opts run;
+  const char *out, *trace, *png;
+  int json;
+  char extra[4][96];  /* --feed / --radius / --plane / --direction as --set assignments */
+  int nextra;
+} sim_cli_opts;
+
+static int add_extra(sim_cli_opts *o, const char *key, const char *value) {
+  snprintf(o->extra[o->nextra], sizeof o->extra[0], "%s=%s", key, value);
+  return cli_add_set(&o->margs, o->extra[o->nextra++]);
+}
+
+static int parse(int argc, char **argv, sim_cli_opts *o) {
+  enum { O_SET = 256, O_FEED, O_OUT, O_JSON, O_TRACE, O_PNG, O_IDEAL, O_NOISE, O_SEED, O_RADIUS, O_PLANE,
+         O_DIR, O_PIECE, O_HELP };
+  static const struct option lo[] = {
+    {"set", 1, 0, O_SET},     {"feed", 1, 0, O_FEED},     {"out", 1, 0, O_OUT},     {"json", 0, 0, O_JSON},
+    {"trace", 1, 0, O_TRACE}, {"png", 1, 0, O_PNG},       {"ideal", 0, 0, O_IDEAL}, {"noise-um", 1, 0, O_NOISE},
+    {"seed", 1, 0, O_SEED},   {"radius", 1, 0, O_RADIUS}, {"plane", 1, 0, O_PLANE}, {"direction", 1, 0, O_DIR},
+    {"piece", 1, 0, O_PIECE}, {"help", 0, 0, O_HELP},     {0, 0, 0, 0}};
+  int c, rc = 0;
+  double v;
+  opterr = 0;
+  optind = 1;
+  while (!rc && (c = getopt_long(argc, argv, "", lo, NULL)) != -1) {
+    switch (c) {
+      case O_SET: rc = cli_add_set(&o->margs, optarg); break;
+      case O_FEED: rc = add_extra(o, "process.feed_mm_min", optarg); break;
+      case O_RADIUS: rc = add_extra(o, "circle.radius_mm", optarg); break;
+      case O_PLANE: rc = add_extra(o, "circle.plane", optarg); break;
+      case O_DIR: rc = add_extra(o, "circle.direction", optarg); break;
+      case O_OUT: o->out = optarg; break;
+      case O_JSON: o->json = 1; break;
+      case O_TRACE: o->trace = optarg; o->run.keep_motion = 1; break;
+      case O_PNG: o->png = optarg; break;
+      case O_IDEAL: o->run.ideal = 1; break;
+      case O_NOISE:
+        rc = cli_parse_double("simulate", "--noise-um", optarg, 0, 1000, &v);
+        o->run.noise = v * 1e-6;
+        break;
+      case O_SEED:
+        rc = cli_parse_double("simulate", "--seed", optarg, 0, 4294967295.0, &v);
+        if (!rc && v != floor(v)) rc = cli_usage_error("simulate", "--seed: %s is not a whole number", optarg);
+        o->run.seed = (unsigned long)v;
+        break;
+      case O_PIECE: rc = cli_parse_piece("simulate", optarg, &o->run.piece); break;
+      case O_HELP: fputs(usage, stdout); return -1;
+      default: return cli_usage_error("simulate", "unknown or incomplete option '%s'", argv[optind - 1]);
+    }
+  }
+  if (rc) return rc;
+  if (optind < argc) o->margs.case_spec = argv[optind++];
+  if (optind < argc) return cli_usage_error("simulate", "unexpected argument '%s'", argv[optind]);
+  return 0;
+}
+
+static cJSON *zone_json(const sim_piece *pc, const sim_zone_stat *zs, int z) {
+  cJSON *o = cJSON_CreateObject();
+  cJSON_AddStringToObject(o, "zone", pc->zone_names[z]);
+  cJSON_AddNumberToObject(o, "n", zs[z].n);
+  cJSON_AddNumberToObject(o, "mean_um", zs[z].mean * 1e6);
+  cJSON_AddNumberToObject(o, "mean_abs_um", zs[z].mean_abs * 1e6);
+  cJSON_AddNumberToObject(o, "max_abs_um", zs[z].max_abs * 1e6);
+  cJSON_AddNumberToObject(o, "rms_um", zs[z].rms * 1e6);
+  return o;
+}
+
+static const char *piece_name(int kind) {
+  return kind == SIM_PIECE_CONE ? "cone" : kind == SIM_PIECE_CIRCLE ? "circle" : "s";
+}
+
+static void print_json(const sim_machine *m, const sim_cli_opts *o, const sim_result *r) {
+  cJSON *root = cJSON_CreateObject();
+  cJSON_AddStringToObject(root, "case", m->source);
+  cJSON_AddStringToObject(root, "machine", m->name);
+  cJSON_AddStringToObject(root, "piece", piece_name(o->run.piece));
+  cJSON_AddStringToObject(root, "axes", o->run.ideal ? "ideal" : "servo");
+  cJSON_AddNumberToObject(root, "feed_mm_min", r->feed * 60e3);
+  cJSON_AddNumberToObject(root, "points", r->piece.npts);
+  cJSON_AddNumberToObject(root, "cut_time_s", r->cut_time);
+  cJSON_AddNumberToObject(root, "mean_abs_um", r->mean_abs * 1e6);
+  cJSON_AddNumberToObject(root, "max_abs_um", r->max_abs * 1e6);
+  cJSON_AddNumberToObject(root, "geom_mean_abs_um", r->geom_mean_abs * 1e6);
+  cJSON_AddNumberToObject(root, "geom_max_abs_um", r->geom_max_abs * 1e6);
+  cJSON *zones = cJSON_AddArrayToObject(root, "zones");
+  for (int z = 0; z < r->piece.nzones; z++) cJSON_AddItemToArray(zones, zone_json(&r->piece, r->zone, z));
+  char *s = cJSON_Print(root);
+  if (s) puts(s);
+  free(s);
+  cJSON_Delete(root);
+}
+
+static void print_table(const sim_machine *m, const sim_cli_opts *o, const sim_result *r) {
+  printf("machine  %s (%s)\n", m->name, m->source);
+  printf("piece    %s, %d passes, %d measuring points, feed %.0f mm/min, cutting time %.1f s, %s axes\n\n",
+         piece_name(o->run.piece), r->npass, r->piece.npts, r->feed * 60e3, r->cut_time,
+         o->run.ideal ? "ideal" : "servo-model");
+  printf("zone    n   mean_um  mean_abs_um  max_abs_um    rms_um   geom_mean_abs_um\n");
+  for (int z = 0; z < r->piece.nzones; z++) {
+    const sim_zone_stat *s = &r->zone[z];
+    printf("%-5s %3d  %8.2f  %11.2f  %10.2f  %8.2f   %16.2f\n", r->piece.zone_names[z], s->n, s->mean * 1e6,
+           s->mean_abs * 1e6, s->max_abs * 1e6, s->rms * 1e6, r->geom_zone[z].mean_abs * 1e6);
+  }
+  printf("\nall: mean |error| %.2f um, max |error| %.2f um"
+         " (flank-milling principle error alone: mean %.2f um, max %.2f um)\n",
+         r->mean_abs * 1e6, r->max_abs * 1e6, r->geom_mean_abs * 1e6, r->geom_max_abs * 1e6);
+}
+
+static int write_meas(FILE *out, const void *ctx, dyn_err *err) {
+  const sim_result *r = ctx;
+  return cli_io_status(sim_meas_write_csv(out, &r->piece, r->dev, r->geom), err);
+}
+
+static int write_trace(FILE *out, const void *ctx, dyn_err *err) {
+  return cli_io_status(sim_trace_write_csv(out, ctx), err);
+}
+
+static int write_outputs(const sim_machine *m, const sim_cli_opts *o, const sim_result *r) {
+  int rc = 0;
+  if (o->out) rc = cli_write_file(o->out, write_meas, r);
+  if (!rc && o->trace) rc = cli_write_file(o->trace, write_trace, r);
+  if (!rc && o->png) rc = plot_contour_png(o->png, m, r);
+  return rc;
+}
+
+int cmd_simulate(int argc, char **argv) {
+  sim_cli_opts o;
+  memset(&o, 0, sizeof o);
+  sim_run_opts_init(&o.run);
+  int rc = parse(argc, argv, &o);
+  if (rc) return rc < 0 ? 0 : rc;
+  sim_machine m;
+  if ((rc = cli_load_machine(&o.margs, &m))) return rc;
+  sim_result r;
+  dyn_err err;
+  dyn_err_clear(&err);
+  if (sim_run(&m, &o.run, &r, &err)) {
+    sim_result_free(&r);
+    return cli_fail(&err);
+  }
+  rc = write_outputs(&m, &o, &r);
+  if (!rc) {
+    if (o.json) print_json(&m, &o, &r);
+    else print_table(&m, &o, &r);
+  }
+  sim_result_free(&r);
+  return rc;
+}
