@@ -55,10 +55,22 @@ int cli_write_file(const char *path, cli_writer writer, const void *ctx);
 /* rc as a writer result: 0, or rc with err set to "write error". */
 int cli_io_status(int rc, dyn_err *err);
 
+/* Creates a directory (and its parents) if it does not exist; prints and
+ * returns the exit code on failure. */
+int cli_make_dir(const char *dir);
+
+/* The sensitivity tables of m with options o, through the cache unless
+ * use_cache is 0, with a progress line on a terminal. Prints and returns
+ * the exit code on failure, 0 on success (free t with sim_sens_table_free). */
+struct sim_sens_opts;
+struct sim_sens_table;
+int cli_sensitivity_tables(const sim_machine *m, struct sim_sens_opts *o, int use_cache, struct sim_sens_table *t);
+
 int cmd_help(int argc, char **argv);
 int cmd_simulate(int argc, char **argv);
 int cmd_case(int argc, char **argv);
 int cmd_points(int argc, char **argv);
 int cmd_post(int argc, char **argv);
+int cmd_sensitivity(int argc, char **argv);
 
 #endif

@@ -4,6 +4,7 @@
 #include <stdarg.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 
 #include "cli.h"
 #include "dynacc/atomic_file.h"
@@ -86,3 +87,22 @@ int cli_write_file(const char *path, cli_writer writer, const void *ctx) {
 }
 
 int cli_io_status(int rc, dyn_err *err) { return rc ? dyn_err_set(err, rc, "write error") : 0; }
+
+int cli_make_dir(const char *dir) {
+  char buf[4096];
+  snprintf(buf, sizeof buf, "%s", dir);
+  for (char *p = buf + 1; ; p++) {
+    char c = *p;
+    if (c == '/' || c == '\0') {
+      *p = '\0';
+      if (mkdir(buf, 0777) != 0 && errno != EEXIST) {
+        dyn_err err;
+        dyn_err_set(&err, DYN_EIO, "%s: cannot create the directory: %s", buf, strerror(errno));
+        return cli_fail(&err);
+      }
+      *p = c;
+    }
+    if (!c) break;
+  }
+  return 0;
+}

@@ -11,6 +11,7 @@ static const cli_command commands[] = {
   {"case", cmd_case, "print the resolved machine description"},
   {"points", cmd_points, "export the measuring plan (CSV) for programming a CMM"},
   {"post", cmd_post, "write the axis program (inverse kinematics) as CSV"},
+  {"sensitivity", cmd_sensitivity, "zone sensitivity tables: how each axis parameter moves each zone's error"},
   {"help", cmd_help, "show help for a command"},
 };
 static const int ncommands = sizeof commands / sizeof commands[0];

@@ -12,4 +12,9 @@
  * error and returns the exit code on failure, 0 on success. */
 int plot_contour_png(const char *path, const sim_machine *m, const sim_result *r);
 
+/* The heat map of a sensitivity table: rows (axis, mode) x zones, cells
+ * coloured by the signed change and labelled in um. */
+typedef struct sim_sens_table sim_sens_table;
+int plot_heatmap_png(const char *path, const sim_sens_table *t);
+
 #endif

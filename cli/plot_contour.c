@@ -6,33 +6,10 @@
 #include <cairo.h>
 
 #include "cli.h"
-#include "dynacc/atomic_file.h"
 #include "plot.h"
+#include "plot_impl.h"
 
 enum { W = 1400, PANEL_H = 300, TOP = 70, BAR_H = 90, LEFT = 70, RIGHT = 30 };
-
-/* Diverging colour map: blue (gouge) - white - red (material left), t in [-1, 1]. */
-static void colour(cairo_t *cr, double t) {
-  t = t < -1 ? -1 : t > 1 ? 1 : t;
-  if (t >= 0) cairo_set_source_rgb(cr, 1.0, 1.0 - 0.85 * t, 1.0 - 0.85 * t);
-  else cairo_set_source_rgb(cr, 1.0 + 0.85 * t, 1.0 + 0.85 * t, 1.0);
-}
-
-/* A round colour-scale limit at or above x (um). */
-static double nice_limit(double x) {
-  if (!(x > 0)) return 1;
-  double e = pow(10, floor(log10(x)));
-  for (int k = 1; k <= 10; k++)
-    if (k * e >= x) return k * e;
-  return 10 * e;
-}
-
-static void text(cairo_t *cr, double x, double y, double size, const char *s) {
-  cairo_set_font_size(cr, size);
-  cairo_move_to(cr, x, y);
-  cairo_show_text(cr, s);
-  cairo_new_path(cr); /* show_text leaves a current point that the next shape would join */
-}
 
 static void draw_panel(cairo_t *cr, const sim_result *r, int s, double y0, double lim) {
   const sim_piece *pc = &r->piece;
@@ -45,16 +22,16 @@ static void draw_panel(cairo_t *cr, const sim_result *r, int s, double y0, doubl
     cairo_rectangle(cr, a, y0 + 25, b - a, h);
     cairo_fill(cr);
     cairo_set_source_rgb(cr, 0.1, 0.1, 0.1);
-    text(cr, 0.5 * (a + b) - 8, y0 + 20, 15, pc->zone_names[z]);
+    plot_text(cr, 0.5 * (a + b) - 8, y0 + 20, 15, pc->zone_names[z]);
   }
   char label[96];
   snprintf(label, sizeof label, "surface %d", s + 1);
-  text(cr, 8, y0 + 25 + h / 2, 13, label);
+  plot_text(cr, 8, y0 + 25 + h / 2, 13, label);
   for (int k = 0; k < pc->npts; k++) {
     const sim_mpoint *p = &pc->pts[k];
     if (p->surface != s) continue;
     double x = x0 + w * (p->u - sf->u0) / span, y = y0 + 25 + h * (1 - p->v);
-    colour(cr, r->dev[k] * 1e6 / lim);
+    plot_colour(cr, r->dev[k] * 1e6 / lim);
     cairo_arc(cr, x, y, 8, 0, 2 * M_PI);
     cairo_fill_preserve(cr);
     cairo_set_source_rgb(cr, 0.2, 0.2, 0.2);
@@ -66,7 +43,7 @@ static void draw_panel(cairo_t *cr, const sim_result *r, int s, double y0, doubl
 static void draw_colour_bar(cairo_t *cr, double y0, double lim) {
   double x0 = W / 2.0 - 300, w = 600;
   for (int i = 0; i < 300; i++) {
-    colour(cr, -1 + 2.0 * i / 299);
+    plot_colour(cr, -1 + 2.0 * i / 299);
     cairo_rectangle(cr, x0 + w * i / 300, y0, w / 300 + 1, 18);
     cairo_fill(cr);
   }
@@ -74,9 +51,9 @@ static void draw_colour_bar(cairo_t *cr, double y0, double lim) {
   char s[64];
   for (int k = -2; k <= 2; k++) {
     snprintf(s, sizeof s, "%+.3g", lim * k / 2);
-    text(cr, x0 + w * (k + 2) / 4 - 14, y0 + 36, 13, s);
+    plot_text(cr, x0 + w * (k + 2) / 4 - 14, y0 + 36, 13, s);
   }
-  text(cr, x0 + w + 20, y0 + 14, 13, "deviation, um (+ material left, - gouge)");
+  plot_text(cr, x0 + w + 20, y0 + 14, 13, "deviation, um (+ material left, - gouge)");
 }
 
 /* Polar plot: the nominal circle, dashed circles at +-lim, and the measured
@@ -107,24 +84,7 @@ static void draw_circle(cairo_t *cr, const sim_result *r, double lim) {
   snprintf(s, sizeof s, "radial deviation (red), magnified; grey: nominal circle, dashed: %+.3g um and %+.3g um",
            -lim, lim);
   cairo_set_source_rgb(cr, 0.1, 0.1, 0.1);
-  text(cr, LEFT, TOP + 680, 13, s);
-}
-
-static cairo_status_t write_stream(void *closure, const unsigned char *data, unsigned int len) {
-  return fwrite(data, 1, len, closure) == len ? CAIRO_STATUS_SUCCESS : CAIRO_STATUS_WRITE_ERROR;
-}
-
-static int save(cairo_surface_t *sf, const char *path) {
-  dyn_err err;
-  dyn_err_clear(&err);
-  dyn_afile *f = dyn_afile_open(path, &err);
-  if (!f) return cli_fail(&err);
-  if (cairo_surface_write_to_png_stream(sf, write_stream, dyn_afile_stream(f)) != CAIRO_STATUS_SUCCESS) {
-    dyn_afile_abort(f);
-    dyn_err_set(&err, DYN_EIO, "%s: cannot write the PNG", path);
-    return cli_fail(&err);
-  }
-  return dyn_afile_commit(f, &err) ? cli_fail(&err) : 0;
+  plot_text(cr, LEFT, TOP + 680, 13, s);
 }
 
 int plot_contour_png(const char *path, const sim_machine *m, const sim_result *r) {
@@ -135,12 +95,12 @@ int plot_contour_png(const char *path, const sim_machine *m, const sim_result *r
   cairo_set_source_rgb(cr, 1, 1, 1);
   cairo_paint(cr);
   cairo_select_font_face(cr, "sans-serif", CAIRO_FONT_SLANT_NORMAL, CAIRO_FONT_WEIGHT_NORMAL);
-  double lim = nice_limit(r->max_abs * 1e6);
+  double lim = plot_nice_limit(r->max_abs * 1e6);
   char title[400];
   snprintf(title, sizeof title, "%s - feed %.0f mm/min - mean |error| %.2f um, max |error| %.2f um", m->name,
            r->feed * 60e3, r->mean_abs * 1e6, r->max_abs * 1e6);
   cairo_set_source_rgb(cr, 0, 0, 0);
-  text(cr, LEFT, 35, 17, title);
+  plot_text(cr, LEFT, 35, 17, title);
   if (circle) {
     draw_circle(cr, r, lim);
   } else {
@@ -148,7 +108,7 @@ int plot_contour_png(const char *path, const sim_machine *m, const sim_result *r
     draw_colour_bar(cr, TOP + r->piece.nsurf * PANEL_H + 10, lim);
   }
   cairo_destroy(cr);
-  int rc = save(sf, path);
+  int rc = plot_save_png(sf, path);
   cairo_surface_destroy(sf);
   return rc;
 }

@@ -1,0 +1,21 @@
+/* Internals of the pictures: colour map, text, atomic PNG writing. */
+#ifndef DYNACC_PLOT_IMPL_H
+#define DYNACC_PLOT_IMPL_H
+
+#include <cairo.h>
+
+/* Sets the source to the diverging colour map at t in [-1, 1]: blue
+ * (negative, gouge) - white - red (positive, material left). */
+void plot_colour(cairo_t *cr, double t);
+
+/* A round colour-scale limit at or above x (1, 2, ..., 10 times a power of 10). */
+double plot_nice_limit(double x);
+
+/* Text at (x, y) in the current source colour; leaves no current point. */
+void plot_text(cairo_t *cr, double x, double y, double size, const char *s);
+
+/* Writes the surface as PNG to path atomically; prints and returns the exit
+ * code on failure, 0 on success. */
+int plot_save_png(cairo_surface_t *sf, const char *path);
+
+#endif
