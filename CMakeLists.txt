@@ -27,6 +27,8 @@ pkg_check_modules(CAIRO REQUIRED IMPORTED_TARGET cairo)
 find_package(cJSON REQUIRED)
 find_package(OpenMP REQUIRED COMPONENTS C)
 find_package(SUNDIALS 6.4 REQUIRED COMPONENTS cvodes)
+find_package(Ceres 2.1 REQUIRED)
+pkg_check_modules(IPOPT REQUIRED IMPORTED_TARGET ipopt)
 find_library(CSV_LIB csv REQUIRED)
 find_path(CSV_INCLUDE csv.h REQUIRED)
 
@@ -53,7 +55,8 @@ target_include_directories(dynacc PUBLIC
   $<BUILD_INTERFACE:${CMAKE_SOURCE_DIR}/include>
   PRIVATE ${CSV_INCLUDE})
 # Only CVODES, never CVODE beside it: they export the same symbols (deps.md).
-target_link_libraries(dynacc PUBLIC PkgConfig::YAML cjson ${CSV_LIB} SUNDIALS::cvodes OpenMP::OpenMP_C m)
+target_link_libraries(dynacc PUBLIC PkgConfig::YAML cjson ${CSV_LIB} SUNDIALS::cvodes Ceres::ceres PkgConfig::IPOPT
+                      OpenMP::OpenMP_C m)
 target_compile_definitions(dynacc PRIVATE DYNACC_VERSION="${PROJECT_VERSION}")
 
 file(GLOB DYNACC_CLI_SRC CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/cli/*.c)

@@ -69,7 +69,7 @@ static int parse_curve(const cJSON *obj, const char *file, const char *path, dou
                        dyn_err *err) {
   char sub[160];
   if (!cJSON_IsObject(obj)) return fail(err, DYN_EPARSE, file, path, "must be an object");
-  double deg;
+  double deg = 0;
   int rc = get_number(obj, "degree", file, path, &deg, err);
   if (rc) return rc;
   if (deg != floor(deg) || deg < 1 || deg > SIM_BSPLINE_MAX_DEGREE) {
@@ -261,7 +261,7 @@ static int parse_zones(const cJSON *root, const char *file, sim_piece *pc, dyn_e
     if (nm && (!cJSON_IsString(nm) || strcmp(nm->valuestring, want) != 0))
       return fail(err, DYN_EINVAL, file, sub, "\"name\" must be \"%s\" (between zones %s and %s)", want,
                   pc->zone_names[b], pc->zone_names[b + 1]);
-    double x, y;
+    double x = 0, y = 0;
     if ((rc = get_number(e, "x_mm", file, sub, &x, err)) || (rc = get_number(e, "y_mm", file, sub, &y, err)))
       return rc;
     for (int s = 0; s < pc->nsurf; s++) {
@@ -302,7 +302,7 @@ static int parse_header(const cJSON *root, const char *file, double *height_mm, 
 }
 
 static int parse_root(const cJSON *root, const char *file, sim_piece *pc, dyn_err *err) {
-  double h;
+  double h = 0;
   int rc = parse_header(root, file, &h, err);
   if (rc) return rc;
   pc->kind = SIM_PIECE_S;
