@@ -7,6 +7,10 @@
 
 #include "dynacc/status.h"
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 #define DYN_ERR_MSG_MAX 1024
 
 typedef struct dyn_err {
@@ -27,5 +31,9 @@ int dyn_err_prefix(dyn_err *err, const char *fmt, ...)
 
 /* Clears err to DYN_OK and "". NULL-safe. */
 void dyn_err_clear(dyn_err *err);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif

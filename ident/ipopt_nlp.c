@@ -1,0 +1,385 @@
+/* Ipopt 3.11 through its C interface for small bounded / constrained NLPs
+ * (include/ident/nlp.h, docs/solvers.md), and the MAP least-squares
+ * objective built from residual / Jacobian callbacks. */
+#include "ident/nlp.h"
+
+#include <coin/IpStdCInterface.h>
+
+#include <math.h>
+#include <pthread.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+/* Ipopt treats |bound| >= 1e19 as infinite ("nlp_*_bound_inf"). */
+#define NLP_INF 1e20
+
+/* Sequential MUMPS inside Ipopt 3.11 is not known to be reentrant (Ipopt
+ * 3.14 added its own lock for it): one solve at a time per process. */
+static pthread_mutex_t nlp_lock = PTHREAD_MUTEX_INITIALIZER;
+
+typedef struct nlp_ctx {
+  const ident_nlp_problem *p;
+  double gbuf[IDENT_NLP_MAX_M];
+  double jbuf[IDENT_NLP_MAX_M * IDENT_NLP_MAX_N];
+  int last_iter;
+} nlp_ctx;
+
+void ident_nlp_options_init(ident_nlp_options *o) {
+  if (!o) return;
+  o->tol = IDENT_NLP_TOL_DEFAULT;
+  o->max_iter = IDENT_NLP_MAX_ITER_DEFAULT;
+  o->lbfgs_memory = IDENT_NLP_LBFGS_MEMORY_DEFAULT;
+}
+
+const char *ident_nlp_status_name(int status) {
+  switch (status) {
+    case IDENT_NLP_SOLVED: return "solved";
+    case IDENT_NLP_ACCEPTABLE: return "solved to acceptable level";
+    case IDENT_NLP_INFEASIBLE: return "infeasible";
+    case IDENT_NLP_MAX_ITERATIONS: return "iteration limit reached";
+    case IDENT_NLP_STEP_FAILURE: return "step failure";
+    case IDENT_NLP_DIVERGING: return "diverging iterates";
+    case IDENT_NLP_EVAL_ERROR: return "evaluation error";
+    case IDENT_NLP_INVALID_PROBLEM: return "invalid problem";
+    case IDENT_NLP_INTERNAL_ERROR: return "internal error";
+    case IDENT_NLP_NOT_RUN: return "not run";
+    default: return "unknown status";
+  }
+}
+
+/* Ipopt's own EXIT texts (IpoptApplication), and our status for each. */
+static int map_status(enum ApplicationReturnStatus s, const char **text) {
+  switch (s) {
+    case Solve_Succeeded: *text = "Optimal Solution Found."; return IDENT_NLP_SOLVED;
+    case Solved_To_Acceptable_Level: *text = "Solved To Acceptable Level."; return IDENT_NLP_ACCEPTABLE;
+    case Infeasible_Problem_Detected:
+      *text = "Converged to a point of local infeasibility. Problem may be infeasible.";
+      return IDENT_NLP_INFEASIBLE;
+    case Search_Direction_Becomes_Too_Small:
+      *text = "Search Direction is becoming Too Small.";
+      return IDENT_NLP_STEP_FAILURE;
+    case Diverging_Iterates: *text = "Iterates diverging; problem might be unbounded."; return IDENT_NLP_DIVERGING;
+    case User_Requested_Stop:
+      *text = "Stopping optimization at current point as requested by user.";
+      return IDENT_NLP_INTERNAL_ERROR;
+    case Feasible_Point_Found: *text = "Feasible point for square problem found."; return IDENT_NLP_SOLVED;
+    case Maximum_Iterations_Exceeded: *text = "Maximum Number of Iterations Exceeded."; return IDENT_NLP_MAX_ITERATIONS;
+    case Restoration_Failed: *text = "Restoration Failed!"; return IDENT_NLP_STEP_FAILURE;
+    case Error_In_Step_Computation:
+      *text = "Error in step computation (regularization becomes too large?)!";
+      return IDENT_NLP_STEP_FAILURE;
+    case Maximum_CpuTime_Exceeded: *text = "Maximum CPU time exceeded."; return IDENT_NLP_MAX_ITERATIONS;
+    case Not_Enough_Degrees_Of_Freedom:
+      *text = "Problem has too few degrees of freedom.";
+      return IDENT_NLP_INVALID_PROBLEM;
+    case Invalid_Problem_Definition:
+      *text = "Problem has inconsistent variable bounds or constraint sides.";
+      return IDENT_NLP_INVALID_PROBLEM;
+    case Invalid_Option: *text = "Invalid option encountered."; return IDENT_NLP_INVALID_PROBLEM;
+    case Invalid_Number_Detected:
+      *text = "Invalid number in NLP function or derivative detected.";
+      return IDENT_NLP_EVAL_ERROR;
+    case Unrecoverable_Exception: *text = "Some uncaught Ipopt exception encountered."; return IDENT_NLP_INTERNAL_ERROR;
+    case NonIpopt_Exception_Thrown: *text = "Unknown Exception caught in Ipopt."; return IDENT_NLP_INTERNAL_ERROR;
+    case Insufficient_Memory: *text = "Not enough memory."; return IDENT_NLP_INTERNAL_ERROR;
+    case Internal_Error: *text = "INTERNAL ERROR: Unknown SolverReturn value."; return IDENT_NLP_INTERNAL_ERROR;
+  }
+  *text = "Unknown Ipopt return status.";
+  return IDENT_NLP_INTERNAL_ERROR;
+}
+
+/* ---- Ipopt callbacks: adapt to the problem's callbacks ---- */
+
+static Bool cb_f(Index n, Number *x, Bool new_x, Number *f, UserDataPtr u) {
+  (void)n, (void)new_x;
+  const nlp_ctx *c = u;
+  return c->p->obj(c->p->obj_user, x, f, NULL) == 0 && isfinite(*f);
+}
+
+static Bool cb_grad_f(Index n, Number *x, Bool new_x, Number *grad, UserDataPtr u) {
+  (void)new_x;
+  const nlp_ctx *c = u;
+  double f;
+  if (c->p->obj(c->p->obj_user, x, &f, grad) != 0) return FALSE;
+  for (int j = 0; j < n; j++)
+    if (!isfinite(grad[j])) return FALSE;
+  return TRUE;
+}
+
+static Bool cb_g(Index n, Number *x, Bool new_x, Index m, Number *g, UserDataPtr u) {
+  (void)n, (void)new_x, (void)m;
+  const nlp_ctx *c = u;
+  return c->p->con(c->p->con_user, x, g, NULL) == 0;
+}
+
+/* Dense structure: element k = i*n + j is (row i, column j), zero-based. */
+static Bool cb_jac_g(Index n, Number *x, Bool new_x, Index m, Index nele, Index *irow, Index *jcol, Number *values,
+                     UserDataPtr u) {
+  (void)new_x, (void)nele;
+  nlp_ctx *c = u;
+  if (!values) {
+    for (int i = 0; i < m; i++)
+      for (int j = 0; j < n; j++) {
+        irow[i * n + j] = i;
+        jcol[i * n + j] = j;
+      }
+    return TRUE;
+  }
+  if (c->p->con(c->p->con_user, x, c->gbuf, c->jbuf) != 0) return FALSE;
+  memcpy(values, c->jbuf, sizeof(double) * (size_t)m * (size_t)n);
+  return TRUE;
+}
+
+/* Never called with hessian_approximation = limited-memory. */
+static Bool cb_h(Index n, Number *x, Bool new_x, Number obj_factor, Index m, Number *lambda, Bool new_lambda,
+                 Index nele, Index *irow, Index *jcol, Number *values, UserDataPtr u) {
+  (void)n, (void)x, (void)new_x, (void)obj_factor, (void)m, (void)lambda, (void)new_lambda, (void)nele;
+  (void)irow, (void)jcol, (void)values, (void)u;
+  return FALSE;
+}
+
+static Bool cb_iter(Index alg_mod, Index iter, Number obj, Number inf_pr, Number inf_du, Number mu, Number d_norm,
+                    Number reg, Number alpha_du, Number alpha_pr, Index ls_trials, UserDataPtr u) {
+  (void)alg_mod, (void)obj, (void)inf_pr, (void)inf_du, (void)mu, (void)d_norm, (void)reg, (void)alpha_du;
+  (void)alpha_pr, (void)ls_trials;
+  nlp_ctx *c = u;
+  c->last_iter = iter;
+  return TRUE;
+}
+
+/* ---- checks ---- */
+
+static int check_problem(const ident_nlp_problem *p, const double *x, dyn_err *err) {
+  if (p->n < 1 || p->n > IDENT_NLP_MAX_N)
+    return dyn_err_set(err, DYN_EINVAL, "ident_nlp_solve: n = %d is out of range (allowed 1 .. %d)", p->n,
+                       IDENT_NLP_MAX_N);
+  if (p->m < 0 || p->m > IDENT_NLP_MAX_M)
+    return dyn_err_set(err, DYN_EINVAL, "ident_nlp_solve: m = %d is out of range (allowed 0 .. %d)", p->m,
+                       IDENT_NLP_MAX_M);
+  if (!p->obj) return dyn_err_set(err, DYN_EINVAL, "ident_nlp_solve: the objective callback is NULL");
+  if (p->m > 0 && !p->con)
+    return dyn_err_set(err, DYN_EINVAL, "ident_nlp_solve: m = %d constraints but the constraint callback is NULL",
+                       p->m);
+  for (int j = 0; j < p->n; j++) {
+    const double lo = p->x_lo ? p->x_lo[j] : -INFINITY, hi = p->x_hi ? p->x_hi[j] : INFINITY;
+    if (isnan(lo) || isnan(hi) || lo > hi)
+      return dyn_err_set(err, DYN_EINVAL, "ident_nlp_solve: variable %d: bounds [%g, %g] (need lower <= upper)", j,
+                         lo, hi);
+    if (!isfinite(x[j])) return dyn_err_set(err, DYN_EINVAL, "ident_nlp_solve: start x[%d] is not finite", j);
+  }
+  for (int i = 0; i < p->m; i++) {
+    const double lo = p->g_lo ? p->g_lo[i] : -INFINITY, hi = p->g_hi ? p->g_hi[i] : INFINITY;
+    if (isnan(lo) || isnan(hi) || lo > hi)
+      return dyn_err_set(err, DYN_EINVAL, "ident_nlp_solve: constraint %d: sides [%g, %g] (need lower <= upper)", i,
+                         lo, hi);
+  }
+  return DYN_OK;
+}
+
+static int check_options(const ident_nlp_options *o, dyn_err *err) {
+  if (!(o->tol > 0 && isfinite(o->tol)))
+    return dyn_err_set(err, DYN_EINVAL, "ident_nlp_solve: tol %g must be finite and > 0", o->tol);
+  if (o->max_iter < 0) return dyn_err_set(err, DYN_EINVAL, "ident_nlp_solve: max_iter %d must be >= 0", o->max_iter);
+  if (o->lbfgs_memory < 1)
+    return dyn_err_set(err, DYN_EINVAL, "ident_nlp_solve: lbfgs_memory %d must be >= 1", o->lbfgs_memory);
+  return DYN_OK;
+}
+
+static double clamp_inf(double v) {
+  if (v <= -NLP_INF) return -NLP_INF;
+  if (v >= NLP_INF) return NLP_INF;
+  return v;
+}
+
+/* Silent, MUMPS, quasi-Newton Hessian. Returns 0 when every option took. */
+static int set_options(IpoptProblem ip, const ident_nlp_options *o) {
+  int ok = 1;
+  /* Ipopt would otherwise read ./ipopt.opt, which can turn output back on. */
+  ok &= AddIpoptStrOption(ip, "option_file_name", "");
+  ok &= AddIpoptIntOption(ip, "print_level", 0);
+  ok &= AddIpoptStrOption(ip, "sb", "yes");
+  ok &= AddIpoptStrOption(ip, "print_user_options", "no");
+  ok &= AddIpoptStrOption(ip, "linear_solver", "mumps");
+  ok &= AddIpoptStrOption(ip, "hessian_approximation", "limited-memory");
+  ok &= AddIpoptIntOption(ip, "limited_memory_max_history", o->lbfgs_memory);
+  ok &= AddIpoptNumOption(ip, "tol", o->tol);
+  ok &= AddIpoptIntOption(ip, "max_iter", o->max_iter);
+  ok &= AddIpoptStrOption(ip, "honor_original_bounds", "yes");
+  return ok ? 0 : -1;
+}
+
+static double violation(const ident_nlp_problem *p, nlp_ctx *c, const double *x) {
+  if (p->m == 0) return 0;
+  if (p->con(p->con_user, x, c->gbuf, NULL) != 0) return INFINITY;
+  double v = 0;
+  for (int i = 0; i < p->m; i++) {
+    const double lo = p->g_lo ? p->g_lo[i] : -INFINITY, hi = p->g_hi ? p->g_hi[i] : INFINITY;
+    v = fmax(v, fmax(lo - c->gbuf[i], c->gbuf[i] - hi));
+  }
+  return v;
+}
+
+static int solve_locked(const ident_nlp_problem *p, const ident_nlp_options *o, double *x, ident_nlp_result *res,
+                        double *lambda, double *z_lo, double *z_hi, dyn_err *err) {
+  double xl[IDENT_NLP_MAX_N], xu[IDENT_NLP_MAX_N], gl[IDENT_NLP_MAX_M + 1], gu[IDENT_NLP_MAX_M + 1];
+  for (int j = 0; j < p->n; j++) {
+    xl[j] = clamp_inf(p->x_lo ? p->x_lo[j] : -INFINITY);
+    xu[j] = clamp_inf(p->x_hi ? p->x_hi[j] : INFINITY);
+  }
+  for (int i = 0; i < p->m; i++) {
+    gl[i] = clamp_inf(p->g_lo ? p->g_lo[i] : -INFINITY);
+    gu[i] = clamp_inf(p->g_hi ? p->g_hi[i] : INFINITY);
+  }
+  IpoptProblem ip = CreateIpoptProblem(p->n, xl, xu, p->m, gl, gu, p->m * p->n, 0, 0, cb_f, cb_g, cb_grad_f,
+                                       cb_jac_g, cb_h);
+  if (!ip) return dyn_err_set(err, DYN_ESOLVER, "ident_nlp_solve: Ipopt refused to create the problem");
+  if (set_options(ip, o) != 0 || !SetIntermediateCallback(ip, cb_iter)) {
+    FreeIpoptProblem(ip);
+    return dyn_err_set(err, DYN_EINTERNAL, "ident_nlp_solve: Ipopt rejected one of the fixed options");
+  }
+  nlp_ctx *c = calloc(1, sizeof *c);
+  if (!c) {
+    FreeIpoptProblem(ip);
+    return dyn_err_set(err, DYN_ENOMEM, "ident_nlp_solve: out of memory");
+  }
+  c->p = p;
+  c->last_iter = 0;
+  double obj = NAN;
+  enum ApplicationReturnStatus st = IpoptSolve(ip, x, NULL, &obj, lambda, z_lo, z_hi, c);
+  FreeIpoptProblem(ip);
+  const char *text;
+  res->status = map_status(st, &text);
+  res->ipopt_status = (int)st;
+  snprintf(res->text, sizeof res->text, "%s", text);
+  res->iterations = c->last_iter;
+  res->objective = obj;
+  res->constr_viol = violation(p, c, x);
+  free(c);
+  if (res->status == IDENT_NLP_SOLVED || res->status == IDENT_NLP_ACCEPTABLE) return DYN_OK;
+  return dyn_err_set(err, DYN_ESOLVER, "ident_nlp_solve: Ipopt stopped after %d iterations: %s (%s)", res->iterations,
+                     text, ident_nlp_status_name(res->status));
+}
+
+int ident_nlp_solve(const ident_nlp_problem *p, const ident_nlp_options *o, double *x, ident_nlp_result *res,
+                    double *lambda, double *z_lo, double *z_hi, dyn_err *err) {
+  ident_nlp_result local;
+  if (!res) res = &local;
+  memset(res, 0, sizeof *res);
+  res->status = IDENT_NLP_NOT_RUN;
+  res->objective = NAN;
+  if (!p || !x) return dyn_err_set(err, DYN_EINVAL, "ident_nlp_solve: %s is NULL", p ? "x" : "problem");
+  ident_nlp_options def;
+  if (!o) {
+    ident_nlp_options_init(&def);
+    o = &def;
+  }
+  int rc = check_problem(p, x, err);
+  if (rc == DYN_OK) rc = check_options(o, err);
+  if (rc != DYN_OK) return rc;
+  pthread_mutex_lock(&nlp_lock);
+  rc = solve_locked(p, o, x, res, lambda, z_lo, z_hi, err);
+  pthread_mutex_unlock(&nlp_lock);
+  return rc;
+}
+
+/* ---- MAP objective ---- */
+
+struct ident_map {
+  int n, m;
+  ident_residual_fn res;
+  ident_jacobian_fn jac;
+  void *user;
+  double fd_rel_step;
+  double *x0, *inv_s2;  /* inv_s2[j] = 1 / s_j^2, 0 without a prior */
+  double *lo, *hi;
+  double *r, *J, *work; /* m, m*n, n + 3m */
+};
+
+void ident_map_free(ident_map **map) {
+  if (!map || !*map) return;
+  ident_map *q = *map;
+  free(q->x0);
+  free(q->inv_s2);
+  free(q->lo);
+  free(q->hi);
+  free(q->r);
+  free(q->J);
+  free(q->work);
+  free(q);
+  *map = NULL;
+}
+
+static int map_check(int n, int m, ident_residual_fn res, const double *x0, const double *s, double fd_rel_step,
+                     dyn_err *err) {
+  if (n < 1 || m < 1) return dyn_err_set(err, DYN_EINVAL, "ident_map_create: n = %d, m = %d (both must be >= 1)", n, m);
+  if (!res) return dyn_err_set(err, DYN_EINVAL, "ident_map_create: the residual callback is NULL");
+  if (!(fd_rel_step > 0 && fd_rel_step <= 0.1))
+    return dyn_err_set(err, DYN_EINVAL, "ident_map_create: fd_rel_step %g is out of range (allowed (0, 0.1])",
+                       fd_rel_step);
+  if (s && !x0) return dyn_err_set(err, DYN_EINVAL, "ident_map_create: prior widths s given without prior means x0");
+  for (int j = 0; s && j < n; j++) {
+    if (!(s[j] > 0)) return dyn_err_set(err, DYN_EINVAL, "ident_map_create: s[%d] = %g must be > 0 (INFINITY: no prior)", j, s[j]);
+    if (isfinite(s[j]) && !isfinite(x0[j]))
+      return dyn_err_set(err, DYN_EINVAL, "ident_map_create: prior mean x0[%d] is not finite", j);
+  }
+  return DYN_OK;
+}
+
+int ident_map_create(int n, int m, ident_residual_fn res, ident_jacobian_fn jac, void *user, const double *x0,
+                     const double *s, double fd_rel_step, const double *lower, const double *upper, ident_map **out,
+                     dyn_err *err) {
+  if (!out) return dyn_err_set(err, DYN_EINVAL, "ident_map_create: out is NULL");
+  *out = NULL;
+  int rc = map_check(n, m, res, x0, s, fd_rel_step, err);
+  if (rc != DYN_OK) return rc;
+  ident_map *q = calloc(1, sizeof *q);
+  if (!q) return dyn_err_set(err, DYN_ENOMEM, "ident_map_create: out of memory");
+  q->n = n;
+  q->m = m;
+  q->res = res;
+  q->jac = jac;
+  q->user = user;
+  q->fd_rel_step = fd_rel_step;
+  q->x0 = calloc((size_t)n, sizeof(double));
+  q->inv_s2 = calloc((size_t)n, sizeof(double));
+  q->lo = malloc(sizeof(double) * (size_t)n);
+  q->hi = malloc(sizeof(double) * (size_t)n);
+  q->r = malloc(sizeof(double) * (size_t)m);
+  q->J = malloc(sizeof(double) * (size_t)m * (size_t)n);
+  q->work = malloc(sizeof(double) * ((size_t)n + 3 * (size_t)m));
+  if (!q->x0 || !q->inv_s2 || !q->lo || !q->hi || !q->r || !q->J || !q->work) {
+    ident_map_free(&q);
+    return dyn_err_set(err, DYN_ENOMEM, "ident_map_create: out of memory");
+  }
+  for (int j = 0; j < n; j++) {
+    q->lo[j] = lower ? lower[j] : -INFINITY;
+    q->hi[j] = upper ? upper[j] : INFINITY;
+    if (s && isfinite(s[j])) {
+      q->x0[j] = x0[j];
+      q->inv_s2[j] = 1.0 / (s[j] * s[j]);
+    }
+  }
+  *out = q;
+  return DYN_OK;
+}
+
+int ident_map_objective(void *map, const double *x, double *f, double *grad) {
+  ident_map *q = map;
+  const int n = q->n, m = q->m;
+  if (q->res(q->user, x, q->r) != 0) return -1;
+  double acc = 0;
+  for (int i = 0; i < m; i++) acc += q->r[i] * q->r[i];
+  for (int j = 0; j < n; j++) acc += (x[j] - q->x0[j]) * (x[j] - q->x0[j]) * q->inv_s2[j];
+  *f = 0.5 * acc;
+  if (!grad) return 0;
+  int rc = q->jac ? q->jac(q->user, x, q->J)
+                  : ident_fd_jacobian(q->res, q->user, n, m, x, q->lo, q->hi, q->fd_rel_step, 0, n, q->J, q->work, NULL);
+  if (rc != 0) return -1;
+  for (int j = 0; j < n; j++) grad[j] = (x[j] - q->x0[j]) * q->inv_s2[j];
+  for (int i = 0; i < m; i++) {
+    const double *row = q->J + (size_t)i * (size_t)n;
+    for (int j = 0; j < n; j++) grad[j] += row[j] * q->r[i];
+  }
+  return 0;
+}
