@@ -49,6 +49,7 @@ file(GLOB DYNACC_LIB_SRC CONFIGURE_DEPENDS
   ${CMAKE_SOURCE_DIR}/util/*.c
   ${CMAKE_SOURCE_DIR}/sim/*.c
   ${CMAKE_SOURCE_DIR}/ce/*.c
+  ${CMAKE_SOURCE_DIR}/eval/*.c
   ${CMAKE_SOURCE_DIR}/ident/*.c ${CMAKE_SOURCE_DIR}/ident/*.cc)
 add_library(dynacc STATIC ${DYNACC_LIB_SRC} ${EMBED_C})
 target_include_directories(dynacc PUBLIC

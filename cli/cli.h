@@ -72,5 +72,7 @@ int cmd_case(int argc, char **argv);
 int cmd_points(int argc, char **argv);
 int cmd_post(int argc, char **argv);
 int cmd_sensitivity(int argc, char **argv);
+int cmd_evaluate(int argc, char **argv);
+int cmd_ce(int argc, char **argv);
 
 #endif

@@ -12,6 +12,8 @@ static const cli_command commands[] = {
   {"points", cmd_points, "export the measuring plan (CSV) for programming a CMM"},
   {"post", cmd_post, "write the axis program (inverse kinematics) as CSV"},
   {"sensitivity", cmd_sensitivity, "zone sensitivity tables: how each axis parameter moves each zone's error"},
+  {"evaluate", cmd_evaluate, "comprehensive evaluation of a measured piece: grades, levels, ranked error causes"},
+  {"ce", cmd_ce, "CE mathematics on your data: entropy weights of a table, ridge memberships"},
   {"help", cmd_help, "show help for a command"},
 };
 static const int ncommands = sizeof commands / sizeof commands[0];

@@ -17,4 +17,44 @@ int sim_meas_write_csv(FILE *out, const sim_piece *pc, const double *dev, const 
 /* Writes the measuring plan: `surface,point,zone,x,y,z,i,j,k` (mm, unit normal). */
 int sim_plan_write_csv(FILE *out, const sim_piece *pc);
 
+/* ---- reading a measurement (sim/meas_read.c) ------------------------------ */
+
+/* A measurement matched to a measuring plan: one entry per plan point. */
+typedef struct sim_meas {
+  int npts;                /* points of the plan */
+  int npresent;            /* points found in the file */
+  double *dev;             /* npts, m: measured deviation along the outward normal (0 where absent) */
+  unsigned char *present;  /* npts: 1 = measured */
+  int *line;               /* npts: line of the point in the file (0 = absent) */
+  int from_xyz;            /* 1: deviations computed from x_meas,y_meas,z_meas; 0: read from dev_um */
+} sim_meas;
+
+typedef struct sim_meas_read_opts {
+  int allow_missing;       /* 1: plan points absent from the file are allowed (present = 0) */
+  double point_tol;        /* m, nominal x,y,z vs the plan point; tangential offset of a measured point (0.05e-3) */
+  double dev_max;          /* m, largest allowed |deviation| (1e-3: 1000 um) */
+  double coord_max;        /* m, largest allowed |coordinate| (10: 10000 mm) */
+} sim_meas_read_opts;
+
+void sim_meas_read_opts_init(sim_meas_read_opts *o);
+
+/* Reads the measured-data CSV (docs/evaluate.md, docs/formats.md) of piece
+ * pc: header row naming the columns; required surface, point and either
+ * dev_um or x_meas,y_meas,z_meas (mm; the deviation is then (p_meas - p) . n
+ * with the plan point p and its unit outward normal n); optional zone, x,y,z
+ * (nominal, mm, must match the plan point), geom_um, i,j,k. Every value is
+ * validated; messages read "FILE:LINE: COLUMN: message (allowed ...)".
+ * out is filled (free with sim_meas_free, also after failure). opts may be
+ * NULL (defaults, missing points are an error). Returns 0, DYN_EIO (cannot
+ * read), DYN_EPARSE (malformed CSV, header, non-numbers), DYN_ERANGE (values
+ * out of range, points off the plan) or DYN_EINVAL (duplicated, unknown or
+ * missing points, zone disagreeing with the plan). */
+int sim_meas_read_csv(const char *path, const sim_piece *pc, sim_meas *out, dyn_err *err);
+int sim_meas_read_csv_opts(const char *path, const sim_piece *pc, const sim_meas_read_opts *opts, sim_meas *out,
+                           dyn_err *err);
+/* The same from text in memory; name stands for the file in messages. */
+int sim_meas_read_text(const char *text, size_t len, const char *name, const sim_piece *pc,
+                       const sim_meas_read_opts *opts, sim_meas *out, dyn_err *err);
+void sim_meas_free(sim_meas *m);
+
 #endif

@@ -1,0 +1,81 @@
+#!/usr/bin/env bash
+# Command-line contract of `dynacc evaluate` and `dynacc ce` (issue 4): JSON
+# keys other tools rely on, exit codes and file:line:column messages for bad
+# input, and the CE entry points on hand-checked data.
+# usage: cli_evaluate.sh PATH/TO/dynacc SOURCE_DIR
+# The sensitivity tables come from the cache ($DYNACC_CACHE_DIR or
+# ~/.cache/dynacc); the first run computes them (26 simulations).
+set -u
+bin=$1; src=$2
+tmp=$(mktemp -d); trap 'rm -rf "$tmp"' EXIT
+fails=0; passes=0
+check() { # check NAME CONDITION...
+  local name=$1; shift
+  if "$@"; then passes=$((passes+1)); else echo "FAIL: $name"; fails=$((fails+1)); fi
+}
+jqok() { jq -e "$@" >/dev/null; }
+expect_exit() { # expect_exit CODE CMD...
+  local want=$1; shift
+  "$@" >"$tmp/out" 2>"$tmp/err"; local got=$?
+  [ "$got" -eq "$want" ] || { echo "  exit $got, expected $want: $*"; cat "$tmp/err"; return 1; }
+}
+
+check "--help lists evaluate and ce" bash -c "'$bin' --help | grep -q evaluate && '$bin' --help | grep -qw ce"
+check "help evaluate" bash -c "'$bin' help evaluate | grep -q -- --allow-missing"
+check "evaluate without measurement is usage error" expect_exit 2 "$bin" evaluate
+check "evaluate with three positionals is usage error" expect_exit 2 "$bin" evaluate a b c
+
+# a machine with X kv -10 %, measured with 1 um noise
+check "simulate the faulty machine" expect_exit 0 "$bin" simulate --set X.kv*=0.9 --noise-um 1 --seed 1 --out "$tmp/m.csv"
+check "evaluate --json" expect_exit 0 "$bin" evaluate "$tmp/m.csv" --json
+cp "$tmp/out" "$tmp/eval.json"
+check "json keys" jqok '(.evaluation_vector|length)==5 and has("mean_abs_um") and has("max_abs_um")
+  and (.zones|length)==9 and (.zones[0]|has("zone") and has("mean_um") and has("mean_abs_um") and has("max_abs_um")
+  and has("change_um") and (.membership|length)==5) and (.axes|length)==5 and (.axes[0]|has("axis") and has("level"))
+  and (.causes|length)==25 and (.causes[0]|has("axis") and has("parameter") and has("probability"))
+  and (.best_model.causes|length)>=1' "$tmp/eval.json"
+check "evaluation vector entries in [0,1]" jqok 'all(.evaluation_vector[]; . >= 0 and . <= 1)' "$tmp/eval.json"
+check "causes sorted by probability" jqok '[.causes[].probability] as $p | $p == ($p|sort|reverse)' "$tmp/eval.json"
+check "X kv ranked first" jqok '.causes[0].axis=="X" and .causes[0].parameter=="kv"' "$tmp/eval.json"
+check "best model X kv about -10 %" jqok '.best_model.causes[0].axis=="X" and .best_model.causes[0].unit=="%"
+  and (.best_model.causes[0].change + 10 | fabs) < 2' "$tmp/eval.json"
+check "two positionals: case then measurement" expect_exit 0 "$bin" evaluate default.yaml "$tmp/m.csv"
+check "report names the best model" grep -q "best model" "$tmp/out"
+
+# a bad measurement: file:line: column and exit 3
+awk -F, 'BEGIN{OFS=","} NR==5{$7="abc"} {print}' "$tmp/m.csv" > "$tmp/bad.csv"
+check "non-numeric deviation exits 3" expect_exit 3 "$bin" evaluate "$tmp/bad.csv"
+check "message names file:line: column" grep -qF "bad.csv:5: dev_um: 'abc' is not a number (allowed -1000 .. 1000 um)" "$tmp/err"
+sed '7d' "$tmp/m.csv" > "$tmp/missing.csv"
+check "missing point exits 3" expect_exit 3 "$bin" evaluate "$tmp/missing.csv"
+check "missing point listed" grep -qF "1 of the 100 plan points are missing: surface 1 point 6" "$tmp/err"
+check "--allow-missing accepts it" expect_exit 0 "$bin" evaluate "$tmp/missing.csv" --allow-missing --json
+check "99 points measured" jqok '.points_measured==99' "$tmp/out"
+check "absent file exits 4" expect_exit 4 "$bin" evaluate "$tmp/none.csv"
+
+# ce weights: the hand table of tests/test_ce_weights.c, with a header row
+printf 'o1,o2,o3,o4\n1,2,3,5\n10,10,10,20\n4,6,6,4\n' > "$tmp/w.csv"
+check "ce weights --json" expect_exit 0 "$bin" ce weights "$tmp/w.csv" --json
+check "hand-checked weights" jqok '(.weights|length)==3
+  and ((.weights[0]-0.1715491204119896)|fabs) < 1e-12 and ((.weights[1]-0.5523005863920070)|fabs) < 1e-12
+  and ((.weights[2]-0.2761502931960035)|fabs) < 1e-12' "$tmp/out"
+check "ce weights table" expect_exit 0 "$bin" ce weights "$tmp/w.csv"
+check "table shows the weight" grep -q "0.552301" "$tmp/out"
+printf '1,2,3\n4,abc,6\n' > "$tmp/wbad.csv"
+check "non-numeric cell exits 3" expect_exit 3 "$bin" ce weights "$tmp/wbad.csv"
+check "cell message names file:line:column" grep -qF "wbad.csv:2:2: 'abc' is not a number" "$tmp/err"
+printf '1,2,3\n4,5\n' > "$tmp/wshort.csv"
+check "short row exits 3" expect_exit 3 "$bin" ce weights "$tmp/wshort.csv"
+check "short row message" grep -qF "wshort.csv:2:3: expected 3 numbers as in the first row, got 2" "$tmp/err"
+
+# ce membership: crossovers 1,2,3,4 and edge width 0.5
+check "ce membership --json" expect_exit 0 "$bin" ce membership --grades 1,2,3,4/0.5 -1 1 2.5 4.25 --json
+check "memberships" jqok '.membership == [[1,0,0,0,0],[0.5,0.5,0,0,0],[0,0,1,0,0],[0,0,0,0,1]]' "$tmp/out"
+check "ce membership table" expect_exit 0 "$bin" ce membership --grades 1,2,3,4/0.5 1
+check "table shows 0.5" grep -q "0.500000  0.500000" "$tmp/out"
+check "bad grade spec exits 3" expect_exit 3 "$bin" ce membership --grades 1,2,x,4 1
+check "bad spec message" grep -qF "crossover t3: 'x' is not a number" "$tmp/err"
+check "membership without values is usage error" expect_exit 2 "$bin" ce membership --grades 1,2,3,4
+
+echo "$passes passed, $fails failed"
+[ "$fails" -eq 0 ]
