@@ -114,7 +114,9 @@ static int plant_step(axis_job *j, srv_plant *p, srv_cv *cv, double *x, int *reg
   return srv_fast_step(p, x, region, u, h, j->o->event_tol, &j->diag.mode_switches, &j->err);
 }
 
-static int run_loop(axis_job *j, srv_plant *p, srv_ctrl *c, srv_cv *cv, double *x, int *region) {
+/* Position cycle by position cycle; a cycle is one combined map (cy, fast
+ * path) when that is exact, else speed sample by speed sample. */
+static int run_loop(axis_job *j, srv_plant *p, srv_ctrl *c, srv_cv *cv, srv_cycle *cy, double *x, int *region) {
   const sim_axis *a = &j->m->axis[j->axis];
   const double *s = j->fine->q + j->axis;
   int n = j->fine->n, ax = j->axis;
@@ -131,6 +133,11 @@ static int run_loop(axis_job *j, srv_plant *p, srv_ctrl *c, srv_cv *cv, double *
     if (fabs(e) > j->diag.max_follow_err) j->diag.max_follow_err = fabs(e);
     double bound = j->o->diverge_factor * (vmax / a->kv + a->backlash + a->backlash_comp) + abs_b;
     if (!(fabs(e) <= bound)) return diverged(j, p, k * c->Tp, e);
+    if (cy && srv_cycle_try(cy, p, c, k, x, region, &j->diag.max_torque)) {
+      j->diag.steps += c->kps;
+      j->diag.combined_cycles++;
+      continue;
+    }
     for (int i = 0; i < c->kps; i++) {
       long js = (long)k * c->kps + i;
       int sat;
@@ -153,6 +160,7 @@ static int run_axis(axis_job *j) {
   srv_plant p;
   srv_ctrl c;
   srv_cv *cv = NULL;
+  srv_cycle cy;
   double x[SRV_NMAX];
   int region[SRV_NELEM];
   int rc = srv_plant_init(&p, a, j->axis, j->m->ctl.speedctrl_cycle, &j->err);
@@ -164,7 +172,10 @@ static int run_axis(axis_job *j) {
     if (j->o->integrator == SIM_SERVO_CVODES)
       rc = srv_cv_create(&cv, &p, x, 0.0, j->o->cv_rtol, j->o->cv_atol, &j->err);
   }
-  if (!rc) rc = run_loop(j, &p, &c, cv, x, region);
+  int use_cy = !rc && !cv && !j->o->substeps_only;
+  if (use_cy) rc = srv_cycle_init(&cy, &p, &c, &j->err);
+  if (!rc) rc = run_loop(j, &p, &c, cv, use_cy ? &cy : NULL, x, region);
+  if (use_cy) srv_cycle_free(&cy);
   srv_cv_free(&cv);
   srv_plant_free(&p);
   return rc;

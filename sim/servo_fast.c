@@ -15,6 +15,7 @@
 
 #define MAX_SWITCHES_PER_STEP 1000
 #define SCAN_POINTS 4
+#define TAYLOR_MAX 60 /* terms of the series used to locate a crossing */
 
 /* Upper / lower bound of region r of element e (closed regions). */
 static void region_bounds(const srv_plant *p, int e, int r, double *lo, double *hi) {
@@ -60,7 +61,7 @@ static void map_at(const srv_plant *p, const double *M, double t, double *Phi) {
   memcpy(Phi, E, sizeof(double) * p->n * w);
 }
 
-static const double *cached_map(srv_plant *p, const int *region) {
+const double *srv_step_map(srv_plant *p, const int *region) {
   int idx = srv_mode_index(p, region);
   double *Phi = p->cache + (size_t)idx * p->n * (p->n + 2);
   if (!p->have[idx]) {
@@ -121,35 +122,108 @@ static double locate(const srv_plant *p, const double *M, const double *z, int e
 }
 
 /* The first scan interval [*ta, *tb] of [0, left] at whose end some element
- * is outside its region (the end of the step is known to be one). */
+ * is outside its region (the end of the step is known to be one); xa, xb the
+ * states at its ends. */
 static void first_interval(const srv_plant *p, const double *M, const double *z, const int *region, double left,
-                           double *ta, double *tb) {
-  double x[SRV_NMAX], thr;
+                           double *ta, double *tb, double *xa, double *xb) {
+  double thr;
   *ta = 0;
+  memcpy(xa, z, sizeof(double) * p->n);
   for (int i = 1; i < SCAN_POINTS; i++) {
     double t = left * i / SCAN_POINTS;
-    state_at(p, M, z, t, x);
+    state_at(p, M, z, t, xb);
     for (int e = 0; e < p->nelem; e++)
-      if (outside(p, e, region[e], x, &thr)) {
+      if (outside(p, e, region[e], xb, &thr)) {
         *tb = t;
         return;
       }
     *ta = t;
+    memcpy(xa, xb, sizeof(double) * p->n);
   }
   *tb = left;
+  state_at(p, M, z, left, xb);
 }
 
-/* Earliest crossing inside [ta, tb]: element, side, time. */
+/* Taylor coefficients of the state over [ta, ta + W] in the scaled time
+ * s = (t - ta) / W: D[k] = M^k z(ta) W^k / k!, so x(ta + s W) = sum D[k] s^k.
+ * Returns the number of terms, or 0 when the series has not converged to
+ * rounding within TAYLOR_MAX terms (then the exact guard is used). */
+static int taylor(const srv_plant *p, const double *M, const double *xa, double u, double W, double *D) {
+  int w = p->n + 2, small_prev = 0;
+  double scale = 0;
+  memcpy(D, xa, sizeof(double) * p->n);
+  D[p->n] = u;
+  D[p->n + 1] = 1.0;
+  for (int i = 0; i < p->n; i++) scale = fmax(scale, fabs(D[i]));
+  for (int k = 1; k < TAYLOR_MAX; k++) {
+    const double *prev = D + (k - 1) * w;
+    double *cur = D + k * w, big = 0;
+    for (int i = 0; i < w; i++) {
+      double sum = 0;
+      for (int j = 0; j < w; j++) sum += M[i * w + j] * prev[j];
+      cur[i] = sum * W / k;
+      big = fmax(big, fabs(cur[i]));
+    }
+    scale = fmax(scale, big);
+    /* two negligible terms in a row: the rest (a factor W ||M|| / k smaller each) is below rounding */
+    if (big <= 1e-18 * scale && small_prev) return k + 1;
+    small_prev = big <= 1e-18 * scale;
+  }
+  return 0;
+}
+
+/* Illinois false position for g(s) = side (sum c[k] s^k - thr) on [0, 1],
+ * g(0) <= 0; returns the right end of the final bracket. */
+static double locate_poly(const double *c, int K, int side, double thr, double tol) {
+  double a = 0, b = 1, ga = side * (c[0] - thr), gb = 0;
+  for (int k = K - 1; k >= 0; k--) gb = gb + c[k];
+  gb = side * (gb - thr);
+  int kept = 0;
+  for (int it = 0; it < 200 && b - a > tol; it++) {
+    double t = (it % 4 == 3) ? 0.5 * (a + b) : a - ga * (b - a) / (gb - ga);
+    if (!(t > a && t < b)) t = 0.5 * (a + b);
+    double g = 0;
+    for (int k = K - 1; k >= 0; k--) g = g * t + c[k];
+    g = side * (g - thr);
+    if (g > 0) {
+      b = t;
+      gb = g;
+      if (kept == -1) ga *= 0.5;
+      kept = -1;
+    } else {
+      a = t;
+      ga = g;
+      if (kept == 1) gb *= 0.5;
+      kept = 1;
+    }
+  }
+  return b;
+}
+
+/* Earliest crossing inside [ta, tb]: element, side, time. The crossing of
+ * each element leaving its region by tb is located on the Taylor series of
+ * the exact solution from ta (cheap, converged to rounding), or on the exact
+ * solution itself if the series does not converge. */
 static double earliest(const srv_plant *p, const double *M, const double *z, const int *region, double ta,
-                       double tb, double tol, int *e_out, int *side_out) {
-  double x[SRV_NMAX], best = tb;
-  state_at(p, M, z, tb, x);
+                       double tb, const double *xa, const double *xb, double tol, int *e_out, int *side_out) {
+  double best = tb, D[TAYLOR_MAX * SRV_ZMAX], c[TAYLOR_MAX];
+  int K = -1, w = p->n + 2;
   *e_out = -1;
   for (int e = 0; e < p->nelem; e++) {
-    double thr;
-    int side = outside(p, e, region[e], x, &thr);
+    double thr, t;
+    int side = outside(p, e, region[e], xb, &thr);
     if (!side) continue;
-    double t = locate(p, M, z, e, side, thr, ta, tb, tol);
+    if (K < 0) K = taylor(p, M, xa, z[p->n], tb - ta, D);
+    if (K > 0) {
+      for (int k = 0; k < K; k++) c[k] = srv_elem_value(p, e, D + k * w);
+      t = ta + (tb - ta) * locate_poly(c, K, side, thr, tol / (tb - ta));
+      /* The new mode needs the exact state past the crossing: where the
+       * series and the exact solution disagree in the last bits, finish on
+       * the exact solution (else the switch would be undone and retried). */
+      if (t < tb && !(guard(p, M, z, e, side, thr, t) > 0)) t = locate(p, M, z, e, side, thr, t, tb, tol);
+    } else {
+      t = locate(p, M, z, e, side, thr, ta, tb, tol);
+    }
     if (*e_out < 0 || t < best) {
       best = t;
       *e_out = e;
@@ -175,7 +249,7 @@ int srv_fast_step(srv_plant *p, double *x, int *region, double u, double h, doub
     z[n] = u;
     z[n + 1] = 1.0;
     if (left == p->h_cache) {
-      apply(cached_map(p, region), n, z, x1);
+      apply(srv_step_map(p, region), n, z, x1);
       if (all_inside(p, region, x1)) {
         memcpy(x, x1, sizeof(double) * n);
         return DYN_OK;
@@ -189,10 +263,10 @@ int srv_fast_step(srv_plant *p, double *x, int *region, double u, double h, doub
         return DYN_OK;
       }
     }
-    double ta, tb;
+    double ta, tb, xa[SRV_NMAX], xb[SRV_NMAX];
     int e, side = 0;
-    first_interval(p, M, z, region, left, &ta, &tb);
-    double t = earliest(p, M, z, region, ta, tb, event_tol, &e, &side);
+    first_interval(p, M, z, region, left, &ta, &tb, xa, xb);
+    double t = earliest(p, M, z, region, ta, tb, xa, xb, event_tol, &e, &side);
     if (e < 0) return dyn_err_set(err, DYN_EINTERNAL, "servo: mode switch detected but not located");
     state_at(p, M, z, t, x);
     region[e] += side;

@@ -84,6 +84,10 @@ void srv_equilibrium(const srv_plant *p, double s0, int dir, double bc, double *
  * squaring with the (6,6) Pade approximant. */
 void srv_expm(const double *A, int n, double t, double *E);
 
+/* Rows 0..n-1 of expm(M h_cache) of the mode `region` (the map [x; u; 1] ->
+ * x of one speed-controller step), computed on first use and cached. */
+const double *srv_step_map(srv_plant *p, const int *region);
+
 /* Fast integrator: advances x (and the mode) by h with the torque command u
  * held. Counts mode switches in *nswitch. */
 int srv_fast_step(srv_plant *p, double *x, int *region, double u, double h, double event_tol, long *nswitch,
@@ -127,5 +131,45 @@ double srv_ctrl_speed(srv_ctrl *c, double w_set, double w_meas, int *sat);
 
 /* First direction of motion of the setpoints (+1 if they never move). */
 int srv_first_dir(const double *s, int stride, int n);
+
+/* ---- combined map of one position-control cycle (sim/servo_cycle.c) ---- */
+
+#define SRV_CMAX (SRV_NMAX + 4)   /* cycle state zeta = [x; S; wA; wB; 1] */
+#define SRV_KPS_MAX 64            /* longest cycle (speed samples) with a combined map */
+
+/* Per mode, the kps speed-loop sub-steps of one position cycle with the
+ * unsaturated PI in the loop are one linear map of zeta = [x; S; wA; wB; 1]
+ * (wA the speed setpoint of the sub-steps before the dead-time boundary d,
+ * wB of the others). Stored per mode: the combined map (rows x and S) and
+ * the check rows: per sub-step i the torque command u_i and the value of
+ * every switching element at the end of sub-step i. */
+typedef struct srv_cycle {
+  int enabled;            /* 0: kps too large, every cycle takes the sub-step path */
+  int n, N, kps, d;       /* states, cycle-state size n+4, sub-steps, first sub-step with wB */
+  int nsw, sw[SRV_NELEM]; /* switching elements (can_switch) */
+  int nchk;               /* check rows per sub-step: 1 + nsw */
+  double kvp, ti, Ts;
+  double umax;            /* |u_i| must stay below this (torque limit less a rounding margin) */
+  size_t per_mode;        /* doubles per mode: (n+1) N + kps nchk N */
+  double *maps;           /* per mode, both parts stored column by column */
+  double *work;           /* per_mode doubles: a map being built (row-major) */
+  unsigned char *have;
+  long used;              /* cycles taken with the combined map */
+} srv_cycle;
+
+/* Sets up the cache for plant p and controller c (after both are set up).
+ * enabled = 0 (and no memory) when c->kps > SRV_KPS_MAX. */
+int srv_cycle_init(srv_cycle *cy, const srv_plant *p, const srv_ctrl *c, dyn_err *err);
+void srv_cycle_free(srv_cycle *cy);
+
+/* Tries position cycle k (speed samples k*kps .. k*kps+kps-1) with the
+ * combined map of the current mode: taken (returns 1: x, c->S advanced,
+ * *max_torque raised to the largest |u_i|) only if no torque command
+ * saturates and every switching element stays inside its region (with a
+ * rounding margin) at the end of every sub-step, i.e. exactly when the
+ * sub-step path would neither clamp nor switch. Otherwise returns 0 and
+ * changes nothing. */
+int srv_cycle_try(srv_cycle *cy, srv_plant *p, srv_ctrl *c, long k, double *x, const int *region,
+                  double *max_torque);
 
 #endif

@@ -282,6 +282,80 @@ static sim_traj all_axes(double T) {
   return c;
 }
 
+/* ---- combined cycle maps vs sub-steps ---------------------------------- */
+
+/* The combined map of a position cycle must reproduce the sub-step path to
+ * rounding, and the run must exercise both paths (cycles with friction
+ * reversals, backlash crossings and torque saturation fall back). */
+static void combined_vs_substeps(const sim_machine *m, const char *what) {
+  sim_traj cmd = all_axes(2.0), a1, a2;
+  sim_servo_opts o;
+  sim_servo_diag d1[SIM_NAXES], d2[SIM_NAXES];
+  dyn_err err;
+  sim_servo_opts_default(&o);
+  o.diag = d1;
+  int rc = sim_servo_follow(m, &cmd, &o, NULL, &a1, &err);
+  if (rc) fprintf(stderr, "%s: %s\n", what, err.msg);
+  assert_int_equal(rc, DYN_OK);
+  o.substeps_only = 1;
+  o.diag = d2;
+  assert_int_equal(sim_servo_follow(m, &cmd, &o, NULL, &a2, &err), DYN_OK);
+  long kps = lround(m->ctl.posctrl_cycle / m->ctl.speedctrl_cycle), sat = 0;
+  for (int ax = 0; ax < SIM_NAXES; ax++) {
+    double d = 0, span = 0, q0 = a1.q[ax];
+    for (int k = 0; k < a1.n; k++) {
+      d = fmax(d, fabs(a1.q[k * SIM_NAXES + ax] - a2.q[k * SIM_NAXES + ax]));
+      span = fmax(span, fabs(a2.q[k * SIM_NAXES + ax] - q0));
+    }
+    long cycles = d1[ax].steps / kps;
+    fprintf(stderr,
+            "%s, axis %s: max |combined - sub-steps| = %.3g (%.3g of the motion); %ld of %ld cycles combined, "
+            "%ld / %ld mode switches, %ld saturated samples, max torque %.3g N m\n",
+            what, sim_axis_names[ax], d, d / span, d1[ax].combined_cycles, cycles, d1[ax].mode_switches,
+            d2[ax].mode_switches, d1[ax].saturated_samples, d1[ax].max_torque);
+    assert_close(d / span, 0, 1e-12, 0, "combined map vs sub-steps (fraction of the motion)");
+    assert_true(d1[ax].combined_cycles > cycles / 2);   /* the combined path carries the run */
+    assert_true(d1[ax].combined_cycles < cycles);       /* and falls back where it must */
+    assert_true(d1[ax].mode_switches > 0);
+    assert_int_equal(d2[ax].combined_cycles, 0);
+    assert_int_equal(d1[ax].steps, d2[ax].steps);
+    assert_int_equal(d1[ax].saturated_samples, d2[ax].saturated_samples);
+    assert_close(d1[ax].max_torque, d2[ax].max_torque, 0, 1e-12, "max torque command, combined vs sub-steps");
+    sat += d1[ax].saturated_samples;
+  }
+  assert_true(sat > 0); /* the torque limit was reached somewhere */
+  sim_traj_free(&cmd);
+  sim_traj_free(&a1);
+  sim_traj_free(&a2);
+}
+
+static void test_combined_matches_substeps(void **state) {
+  (void)state;
+  sim_machine m;
+  machine(&m);
+  for (int i = 0; i < SIM_NAXES; i++) {
+    m.axis[i].motor_friction = 0.1;
+    m.axis[i].load_friction = sim_axis_is_rotary(i) ? 20 : 100;
+    m.axis[i].backlash = sim_axis_is_rotary(i) ? 0.003 * DEG : 5e-6;
+  }
+  sim_axis *x = &m.axis[SIM_X];
+  x->encoder = SIM_ENC_MOTOR;
+  x->backlash_comp = 4e-6;
+  m.axis[SIM_Y].torque_max = 8.5; /* saturates at the acceleration peaks (1.4 N m unlimited) */
+  combined_vs_substeps(&m, "posctrl 1 ms, dead time 0.5 ms");
+  m.ctl.posctrl_cycle = 2e-3;
+  m.ctl.dead_time = 0.3e-3; /* setpoint changes inside the cycle after 3 of 16 sub-steps */
+  m.axis[SIM_A].ffw = 1;
+  m.axis[SIM_A].ffw_time = 1.5e-3;
+  /* No backlash on X here: at 2 ms its contact chatters at the gap edge
+   * (motor encoder: rounding-level differences change the number of switches,
+   * the runs differ by 7e-12 of the motion; load encoder: more than 1000
+   * switches in one step, DYN_ESOLVER, on either path). */
+  x->backlash = 0;
+  x->backlash_comp = 0;
+  combined_vs_substeps(&m, "posctrl 2 ms, dead time 0.3 ms, A with feedforward");
+}
+
 static void test_deterministic_over_threads(void **state) {
   (void)state;
   sim_machine m;
@@ -334,6 +408,7 @@ int main(void) {
       cmocka_unit_test(test_linear_cascade_exact),
       cmocka_unit_test(test_fast_matches_cvodes_linear),
       cmocka_unit_test(test_fast_matches_cvodes_nonlinear),
+      cmocka_unit_test(test_combined_matches_substeps),
       cmocka_unit_test(test_deterministic_over_threads),
       cmocka_unit_test(test_ideal_and_errors),
   };

@@ -18,7 +18,8 @@
 
 /* Integrators of the plant between controller samples. */
 enum {
-  SIM_SERVO_FAST = 0,  /* exact discretisation per linear mode, switching times located (default) */
+  SIM_SERVO_FAST = 0,  /* exact discretisation per linear mode, switching times located, whole
+                        * position cycles by one combined map while nothing switches (default) */
   SIM_SERVO_CVODES = 1 /* CVODES BDF with root finding on the mode switches (reference, slow) */
 };
 
@@ -30,6 +31,8 @@ typedef struct sim_servo_diag {
   long saturated_samples; /* speed-controller samples with the torque command at its limit */
   long mode_switches;     /* friction / backlash mode changes inside the plant */
   long steps;             /* plant steps (speed-controller samples) */
+  long combined_cycles;   /* position cycles advanced by one combined map (fast path), the others
+                           * were stepped speed sample by speed sample */
 } sim_servo_diag;
 
 typedef struct sim_servo_opts {
@@ -37,6 +40,8 @@ typedef struct sim_servo_opts {
   int integrator;         /* SIM_SERVO_FAST (default) or SIM_SERVO_CVODES */
   unsigned axis_mask;     /* bit i set: simulate axis i; others are copied ideal (default all) */
   int threads;            /* OpenMP threads over the axes, 0 = OpenMP default; results do not depend on it */
+  int substeps_only;      /* fast path: 1 = never use the combined map of a position cycle, step every
+                           * speed sample (for checks; same results to rounding; default 0) */
   double event_tol;       /* s, width of the bracket of a located mode switch (fast path; default 1e-12) */
   double cv_rtol;         /* CVODES relative tolerance (default 1e-11) */
   double cv_atol;         /* CVODES absolute tolerance of a load position, m or rad (default 1e-14);

@@ -1,0 +1,265 @@
+/* Benchmark of the forward simulation of the S piece (bench/README.md).
+ *
+ * Loads the embedded default case and measures, for 1 and 2 OpenMP threads:
+ *   (a) the full forward model, sim_run (both side surfaces, all 5 axes);
+ *   (b) the servo part alone, sim_servo_follow on the planned commands of
+ *       both passes, with the fast integrator (median of N runs) and with
+ *       the CVODES reference (one run);
+ * as ms per simulation, axis-steps (speed-controller steps of one axis) per
+ * second and the peak resident memory so far (getrusage ru_maxrss). Also
+ * prints how far the fast result is from CVODES and whether the 1- and
+ * 2-thread results are bit-identical.
+ *
+ * Usage: bench_sim [-n RUNS] [-c CASE] [-nocv] [-v] [-servo] [-substeps]
+ *   defaults: 11 runs, default.yaml; -nocv: no CVODES run; -v: per-axis
+ *   counts; -servo: only the fast servo part; -substeps: the fast
+ *   integrator without the combined cycle maps (substeps_only). */
+#include <math.h>
+#include <omp.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/resource.h>
+#include <time.h>
+
+#include "sim/caseio.h"
+#include "sim/feed.h"
+#include "sim/piece.h"
+#include "sim/servo.h"
+#include "sim/simulate.h"
+#include "sim/toolpath.h"
+
+typedef struct bench_cmds {
+  int npass;
+  sim_traj cmd[SIM_MAX_SURF];
+} bench_cmds;
+
+static double now_s(void) {
+  struct timespec ts;
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return ts.tv_sec + 1e-9 * ts.tv_nsec;
+}
+
+/* CPU time of the whole process (all threads). */
+static double cpu_s(void) {
+  struct timespec ts;
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return ts.tv_sec + 1e-9 * ts.tv_nsec;
+}
+
+static double peak_mib(void) {
+  struct rusage ru;
+  getrusage(RUSAGE_SELF, &ru);
+  return ru.ru_maxrss / 1024.0; /* Linux: KiB */
+}
+
+static int cmp_double(const void *a, const void *b) {
+  double x = *(const double *)a, y = *(const double *)b;
+  return (x > y) - (x < y);
+}
+
+static double median(double *v, int n) {
+  qsort(v, (size_t)n, sizeof *v, cmp_double);
+  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
+static int die(const char *what, int rc, const dyn_err *err) {
+  fprintf(stderr, "bench_sim: %s failed (%d): %s\n", what, rc, err->msg);
+  return 1;
+}
+
+/* The feed-planned commands of every pass of the S piece. */
+static int plan_commands(const sim_machine *m, bench_cmds *bc, dyn_err *err) {
+  sim_piece pc;
+  sim_toolpath tp;
+  memset(bc, 0, sizeof *bc);
+  int rc = sim_piece_build(m, SIM_PIECE_S, &pc, err);
+  if (rc) return rc;
+  rc = sim_toolpath_build(m, &pc, &tp, err);
+  if (rc) {
+    sim_piece_free(&pc);
+    return rc;
+  }
+  for (int p = 0; p < tp.npass && !rc; p++) {
+    rc = sim_feed_plan(m, &tp.pass[p], m->proc.feed, m->ctl.ipo_cycle, &bc->cmd[p], err);
+    if (!rc) bc->npass = p + 1;
+  }
+  sim_toolpath_free(&tp);
+  sim_piece_free(&pc);
+  return rc;
+}
+
+static void free_outputs(sim_traj *act, int npass) {
+  for (int p = 0; p < npass; p++) sim_traj_free(&act[p]);
+}
+
+/* One servo simulation of every pass; *steps = axis-steps; act kept. */
+static int verbose = 0;
+static int substeps = 0; /* -substeps: the fast integrator without combined cycle maps */
+
+static int servo_all(const sim_machine *m, const bench_cmds *bc, int integrator, int threads, sim_traj *act,
+                     long *steps, dyn_err *err) {
+  sim_servo_opts o;
+  sim_servo_diag diag[SIM_NAXES];
+  sim_servo_opts_default(&o);
+  o.integrator = integrator;
+  o.threads = threads;
+  o.substeps_only = substeps;
+  o.diag = diag;
+  *steps = 0;
+  for (int p = 0; p < bc->npass; p++) {
+    int rc = sim_servo_follow(m, &bc->cmd[p], &o, NULL, &act[p], err);
+    if (rc) {
+      free_outputs(act, p);
+      return rc;
+    }
+    for (int a = 0; a < SIM_NAXES; a++) *steps += diag[a].steps;
+    if (verbose)
+      for (int a = 0; a < SIM_NAXES; a++)
+        printf("  pass %d axis %s: %ld speed steps, %ld of %ld position cycles combined, %ld mode switches, "
+               "%ld saturated, max torque %.3g N m\n",
+               p + 1, sim_axis_names[a], diag[a].steps, diag[a].combined_cycles, bc->cmd[p].n > 0 ? diag[a].steps / (long)(m->ctl.posctrl_cycle / m->ctl.speedctrl_cycle + 0.5) : 0,
+               diag[a].mode_switches, diag[a].saturated_samples, diag[a].max_torque);
+  }
+  return DYN_OK;
+}
+
+/* Largest |difference| of the actual positions of two runs, m or rad. */
+static double max_diff(const sim_traj *a, const sim_traj *b, int npass) {
+  double d = 0;
+  for (int p = 0; p < npass; p++)
+    for (long i = 0; i < (long)a[p].n * SIM_NAXES; i++) d = fmax(d, fabs(a[p].q[i] - b[p].q[i]));
+  return d;
+}
+
+static int bit_identical(const sim_traj *a, const sim_traj *b, int npass) {
+  for (int p = 0; p < npass; p++)
+    if (a[p].n != b[p].n || memcmp(a[p].q, b[p].q, sizeof(double) * a[p].n * SIM_NAXES)) return 0;
+  return 1;
+}
+
+static int bench_run(const sim_machine *m, int threads, int runs, double *t_med, double *c_med, dyn_err *err) {
+  double *t = malloc(sizeof(double) * 2 * runs), *cpu = t + runs;
+  if (!t) return DYN_ENOMEM;
+  omp_set_num_threads(threads); /* sim_run leaves the thread count to OpenMP */
+  for (int i = 0; i < runs; i++) {
+    sim_result r;
+    double t0 = now_s(), c0 = cpu_s();
+    int rc = sim_run(m, NULL, &r, err);
+    t[i] = now_s() - t0;
+    cpu[i] = cpu_s() - c0;
+    sim_result_free(&r);
+    if (rc) {
+      free(t);
+      return rc;
+    }
+  }
+  *t_med = median(t, runs);
+  *c_med = median(cpu, runs);
+  free(t);
+  return DYN_OK;
+}
+
+static int bench_servo(const sim_machine *m, const bench_cmds *bc, int threads, int runs, sim_traj *act,
+                       long *steps, double *t_med, double *c_med, dyn_err *err) {
+  double *t = malloc(sizeof(double) * 2 * runs), *cpu = t + runs;
+  if (!t) return DYN_ENOMEM;
+  for (int i = 0; i < runs; i++) {
+    if (i > 0) free_outputs(act, bc->npass);
+    double t0 = now_s(), c0 = cpu_s();
+    int rc = servo_all(m, bc, SIM_SERVO_FAST, threads, act, steps, err);
+    t[i] = now_s() - t0;
+    cpu[i] = cpu_s() - c0;
+    if (rc) {
+      free(t);
+      return rc;
+    }
+  }
+  *t_med = median(t, runs);
+  *c_med = median(cpu, runs);
+  free(t);
+  return DYN_OK;
+}
+
+/* Wall time (the figure), CPU time of all threads (robust against a loaded
+ * machine for 1 thread), axis-steps per wall second, peak memory so far. */
+static void line(const char *what, int threads, double t, double cpu, long steps) {
+  printf("%-32s threads %d  wall %9.2f ms  cpu %9.2f ms  %8.3g axis-steps/s  peak %6.1f MiB\n", what, threads,
+         t * 1e3, cpu * 1e3, steps / t, peak_mib());
+}
+
+int main(int argc, char **argv) {
+  int runs = 11, cv = 1, servo_only = 0;
+  const char *case_name = "default.yaml";
+  for (int i = 1; i < argc; i++) {
+    if (!strcmp(argv[i], "-n") && i + 1 < argc)
+      runs = atoi(argv[++i]);
+    else if (!strcmp(argv[i], "-c") && i + 1 < argc)
+      case_name = argv[++i];
+    else if (!strcmp(argv[i], "-nocv"))
+      cv = 0;
+    else if (!strcmp(argv[i], "-v"))
+      verbose = 1;
+    else if (!strcmp(argv[i], "-servo"))
+      servo_only = 1;
+    else if (!strcmp(argv[i], "-substeps"))
+      substeps = 1;
+    else {
+      fprintf(stderr, "usage: bench_sim [-n RUNS] [-c EMBEDDED_CASE] [-nocv] [-v] [-servo] [-substeps]\n");
+      return 2;
+    }
+  }
+  if (runs < 1) runs = 1;
+  sim_machine m;
+  dyn_err err;
+  dyn_err_clear(&err);
+  int rc = sim_case_load_embedded(case_name, &m, &err);
+  if (rc) return die("loading the case", rc, &err);
+  bench_cmds bc;
+  rc = plan_commands(&m, &bc, &err);
+  if (rc) return die("planning", rc, &err);
+  long nfine = 0;
+  for (int p = 0; p < bc.npass; p++) nfine += (long)(bc.cmd[p].n - 1) * (long)(bc.cmd[p].dt / m.ctl.posctrl_cycle + 0.5);
+  printf("case %s: %d passes, %.2f s of motion, posctrl %.3g ms, speedctrl %.4g us, %d runs per median\n",
+         case_name, bc.npass, nfine * m.ctl.posctrl_cycle, m.ctl.posctrl_cycle * 1e3, m.ctl.speedctrl_cycle * 1e6,
+         runs);
+  sim_traj act1[SIM_MAX_SURF], act2[SIM_MAX_SURF], actcv[SIM_MAX_SURF];
+  long steps = 0;
+  if (verbose) {
+    rc = servo_all(&m, &bc, SIM_SERVO_FAST, 1, act1, &steps, &err);
+    if (rc) return die("servo (fast)", rc, &err);
+    free_outputs(act1, bc.npass);
+    verbose = 0;
+  }
+  for (int threads = 1; threads <= 2; threads++) {
+    double t_run, t_servo, c_run, c_servo;
+    sim_traj *act = threads == 1 ? act1 : act2;
+    rc = bench_servo(&m, &bc, threads, runs, act, &steps, &t_servo, &c_servo, &err);
+    if (rc) return die("servo (fast)", rc, &err);
+    if (servo_only) {
+      line(substeps ? "servo, fast, sub-steps only" : "servo, fast integrator", threads, t_servo, c_servo, steps);
+      free_outputs(act, bc.npass);
+      continue;
+    }
+    rc = bench_run(&m, threads, runs, &t_run, &c_run, &err);
+    if (rc) return die("sim_run", rc, &err);
+    line("sim_run (full S piece)", threads, t_run, c_run, steps);
+    line(substeps ? "servo, fast, sub-steps only" : "servo, fast integrator", threads, t_servo, c_servo, steps);
+  }
+  if (servo_only) return 0;
+  printf("fast 1 vs 2 threads: %s\n", bit_identical(act1, act2, bc.npass) ? "bit-identical" : "DIFFERENT");
+  if (cv) {
+    double t0 = now_s(), c0 = cpu_s();
+    rc = servo_all(&m, &bc, SIM_SERVO_CVODES, 1, actcv, &steps, &err);
+    double t_cv = now_s() - t0, c_cv = cpu_s() - c0;
+    if (rc) return die("servo (CVODES)", rc, &err);
+    line("servo, CVODES (1 run)", 1, t_cv, c_cv, steps);
+    printf("fast vs CVODES: max |difference| of the actual positions %.3g (m or rad)\n",
+           max_diff(act1, actcv, bc.npass));
+    free_outputs(actcv, bc.npass);
+  }
+  free_outputs(act1, bc.npass);
+  free_outputs(act2, bc.npass);
+  for (int p = 0; p < bc.npass; p++) sim_traj_free(&bc.cmd[p]);
+  return 0;
+}
