@@ -50,6 +50,7 @@ static void hash_plan(unsigned long long *h, const sim_machine *m, int piece) {
 void sim_sens_key(const sim_machine *m, const sim_sens_opts *o, char key[17]) {
   unsigned long long h = 14695981039346656037ULL;
   hash_bytes(&h, SIM_MODEL_VERSION, strlen(SIM_MODEL_VERSION));
+  hash_bytes(&h, DYNACC_VERSION, strlen(DYNACC_VERSION));
   hash_machine(&h, m);
   hash_plan(&h, m, o->piece);
   double opts[] = {o->piece, o->kv_change, o->vel_loop, o->accel_change, o->jerk_change, o->backlash,
@@ -58,9 +59,17 @@ void sim_sens_key(const sim_machine *m, const sim_sens_opts *o, char key[17]) {
   snprintf(key, 17, "%016llx", h);
 }
 
+/* An exact number: cJSON's own printer accepts 15 digits when they come
+ * back within an epsilon, which loses the last bit; 17 digits round-trip. */
+static cJSON *exact(double v) {
+  char buf[40];
+  snprintf(buf, sizeof buf, "%.17g", v);
+  return cJSON_CreateRaw(buf);
+}
+
 static cJSON *numbers(const double *v, int n) {
   cJSON *a = cJSON_CreateArray();
-  for (int i = 0; a && i < n; i++) cJSON_AddItemToArray(a, cJSON_CreateNumber(v[i]));
+  for (int i = 0; a && i < n; i++) cJSON_AddItemToArray(a, exact(v[i]));
   return a;
 }
 
@@ -73,9 +82,9 @@ static cJSON *table_json(const sim_sens_table *t) {
   cJSON *zn = cJSON_AddArrayToObject(j, "zones");
   for (int z = 0; z < t->nzones; z++) cJSON_AddItemToArray(zn, cJSON_CreateString(t->zone_names[z]));
   cJSON_AddItemToObject(j, "nominal_mean", numbers(t->nominal_mean, t->nzones));
-  cJSON_AddNumberToObject(j, "nominal_mean_abs", t->nominal_mean_abs);
-  cJSON_AddNumberToObject(j, "nominal_max_abs", t->nominal_max_abs);
-  cJSON_AddNumberToObject(j, "affected_floor", t->affected_floor);
+  cJSON_AddItemToObject(j, "nominal_mean_abs", exact(t->nominal_mean_abs));
+  cJSON_AddItemToObject(j, "nominal_max_abs", exact(t->nominal_max_abs));
+  cJSON_AddItemToObject(j, "affected_floor", exact(t->affected_floor));
   cJSON_AddNumberToObject(j, "npts", t->npts);
   cJSON_AddItemToObject(j, "nominal_dev", numbers(t->nominal_dev, t->npts));
   cJSON *rows = cJSON_AddArrayToObject(j, "rows");
@@ -84,8 +93,8 @@ static cJSON *table_json(const sim_sens_table *t) {
     cJSON *o = cJSON_CreateObject();
     cJSON_AddNumberToObject(o, "axis", row->axis);
     cJSON_AddNumberToObject(o, "mode", row->mode);
-    cJSON_AddNumberToObject(o, "base", row->base_edge);
-    cJSON_AddNumberToObject(o, "changed", row->changed_edge);
+    cJSON_AddItemToObject(o, "base", exact(row->base_edge));
+    cJSON_AddItemToObject(o, "changed", exact(row->changed_edge));
     cJSON_AddNumberToObject(o, "affected", row->affected);
     cJSON_AddItemToObject(o, "delta", numbers(row->delta, t->nzones));
     cJSON_AddItemToObject(o, "boundary", numbers(row->boundary, t->nzones));

@@ -164,7 +164,7 @@ static void test_embedded_default(void **state) {
   assert_close(m.proc.feed, 800e-3 / 60, 0, 1e-14, "feed 800 mm/min in m/s");
   assert_close(m.kin.wp_origin.x, -0.153, 0, 1e-14, "wp_origin_x -153 mm in m");
   assert_close(m.cone.half_angle, 15 * PI / 180, 0, 1e-14, "cone half angle 15 deg in rad");
-  assert_int_equal(m.axis[SIM_A].encoder, SIM_ENC_LOAD);
+  assert_int_equal(m.axis[SIM_A].encoder, SIM_ENC_MOTOR);
   assert_int_equal(m.circle.plane, SIM_PLANE_XY);
   assert_int_equal(m.circle.direction, SIM_DIR_CCW);
   assert_int_equal(m.spiece.points_per_surface, 50);
