@@ -163,7 +163,7 @@ static void test_s_brute_force(void **state) {
   for (int z = 0; z < f.pc.nzones; z++)
     printf("%-4s %3d  %8.3f  %10.3f  %10.3f  %7.3f\n", f.pc.zone_names[z], zs[z].n, zs[z].mean / UM,
            zs[z].mean_abs / UM, zs[z].max_abs / UM, zs[z].rms / UM);
-  assert_true(ms < 500);
+  /* speed is recorded in bench/, never asserted in a test */
   free(dev);
   teardown_piece(&f);
 }

@@ -191,7 +191,7 @@ static void test_line_feed_and_time(void **state) {
   clock_gettime(CLOCK_MONOTONIC, &t1);
   double ms = (t1.tv_sec - t0.tv_sec) * 1e3 + (t1.tv_nsec - t0.tv_nsec) * 1e-6;
   print_message("300 mm at 800 mm/min: %d samples planned in %.1f ms\n", t.n, ms);
-  assert_true(ms < 1000.0);
+  /* planning speed is recorded in bench/, never asserted in a test */
   check_limits(&m, &t, "line 800 mm/min");
   check_path_following(&m, &p, &t, "line 800 mm/min");
   /* middle 80 %: the tip runs at the programmed feed */
