@@ -74,5 +74,6 @@ int cmd_post(int argc, char **argv);
 int cmd_sensitivity(int argc, char **argv);
 int cmd_evaluate(int argc, char **argv);
 int cmd_ce(int argc, char **argv);
+int cmd_identify(int argc, char **argv);
 
 #endif

@@ -13,6 +13,7 @@ static const cli_command commands[] = {
   {"post", cmd_post, "write the axis program (inverse kinematics) as CSV"},
   {"sensitivity", cmd_sensitivity, "zone sensitivity tables: how each axis parameter moves each zone's error"},
   {"evaluate", cmd_evaluate, "comprehensive evaluation of a measured piece: grades, levels, ranked error causes"},
+  {"identify", cmd_identify, "identify servo parameters (Kv, velocity loop, limits, backlash) from a measured piece"},
   {"ce", cmd_ce, "CE mathematics on your data: entropy weights of a table, ridge memberships"},
   {"help", cmd_help, "show help for a command"},
 };

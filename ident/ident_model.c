@@ -1,0 +1,329 @@
+/* The identification model: forward simulation with the controller's tool
+ * path, whitened residuals (per point or per zone mean), priors, and the
+ * finite-difference Jacobian with one simulation per column in parallel
+ * (docs/identify.md sec. 3, 6). */
+#include "ident/identify.h"
+
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include <omp.h>
+
+#include "sim/contour.h"
+#include "sim/feed.h"
+#include "sim/servo.h"
+#include "sim/toolpath.h"
+
+/* ---- the forward simulation -------------------------------------------- */
+
+struct ident_sim_ctx {
+  sim_piece pc;
+  sim_toolpath tp;
+  int have_tp;
+};
+
+int ident_sim_ctx_create(const sim_machine *ctl, ident_sim_ctx **out, dyn_err *err) {
+  *out = NULL;
+  ident_sim_ctx *c = calloc(1, sizeof *c);
+  if (!c) return dyn_err_set(err, DYN_ENOMEM, "identify: out of memory");
+  int rc = sim_piece_build(ctl, SIM_PIECE_S, &c->pc, err);
+  if (!rc) rc = sim_toolpath_build(ctl, &c->pc, &c->tp, err);
+  if (!rc) c->have_tp = 1;
+  if (rc) {
+    ident_sim_ctx_free(&c);
+    return dyn_err_prefix(err, "identify: tool path of the nominal machine");
+  }
+  *out = c;
+  return DYN_OK;
+}
+
+const sim_piece *ident_sim_ctx_piece(const ident_sim_ctx *c) { return &c->pc; }
+
+void ident_sim_ctx_free(ident_sim_ctx **c) {
+  if (!c || !*c) return;
+  if ((*c)->have_tp) sim_toolpath_free(&(*c)->tp);
+  sim_piece_free(&(*c)->pc);
+  free(*c);
+  *c = NULL;
+}
+
+/* sim_run's pipeline (sim/simulate.c) with the tool path prebuilt from the
+ * controller machine and the cut through act's kinematics. */
+int ident_forward_sim(void *ctx, const sim_machine *ctl, const sim_machine *act, double *dev, dyn_err *err) {
+  (void)ctl; /* its piece and tool path are in ctx */
+  const ident_sim_ctx *c = ctx;
+  memset(dev, 0, (size_t)c->pc.npts * sizeof *dev);
+  for (int p = 0; p < c->tp.npass; p++) {
+    const sim_path *path = &c->tp.pass[p];
+    sim_traj cmd = {0}, set = {0}, mot = {0};
+    int rc = sim_feed_plan(act, path, act->proc.feed, act->ctl.ipo_cycle, &cmd, err);
+    if (!rc) rc = sim_servo_follow(act, &cmd, NULL, &set, &mot, err);
+    if (!rc) rc = sim_contour_eval(act, &c->pc, path, &mot, NULL, dev, err);
+    sim_traj_free(&cmd);
+    sim_traj_free(&set);
+    sim_traj_free(&mot);
+    if (rc) return dyn_err_prefix(err, "pass %d", p + 1);
+  }
+  return DYN_OK;
+}
+
+/* ---- the model ----------------------------------------------------------- */
+
+struct ident_model {
+  sim_machine nominal;
+  ident_set set;
+  int n, m, npts;
+  int zones;
+  int *idx;            /* points mode: m present point indices */
+  int *pt_zone;        /* zones mode: npts zone of each point, -1 when absent */
+  int *zone_n;         /* zones mode: m present points per zone */
+  double *target;      /* m measured values (point deviation or zone mean), m */
+  double sigma;
+  ident_forward_fn fwd;
+  void *fctx;
+  ident_sim_ctx *own;
+  int threads;
+  ident_progress_fn progress;
+  void *progress_ctx;
+  double *devs;        /* (n + 1) x npts simulated deviations, one row per Jacobian column */
+  double *rcol;        /* (n + 1) x m residuals of the columns */
+  dyn_err *col_err;    /* n + 1 */
+  int *col_rc;
+  double *rx, *rr;     /* cache of the last residual: x (n), r (m) */
+  int r_valid;
+  double *jx, *jJ;     /* cache of the last data Jacobian: x (n), J (m x n) */
+  int j_valid;
+  long evals;
+  dyn_err last;
+};
+
+void ident_model_opts_init(ident_model_opts *o) { memset(o, 0, sizeof *o); }
+
+static int setup_data(ident_model *mod, const sim_piece *pc, const sim_meas *meas, dyn_err *err) {
+  int np = meas->npresent;
+  if (np < 1) return dyn_err_set(err, DYN_EINVAL, "identify: the measurement has no points");
+  if (!mod->zones) {
+    mod->m = np;
+    mod->idx = malloc((size_t)np * sizeof *mod->idx);
+    mod->target = malloc((size_t)np * sizeof *mod->target);
+    if (!mod->idx || !mod->target) return dyn_err_set(err, DYN_ENOMEM, "identify: out of memory");
+    for (int i = 0, k = 0; i < pc->npts; i++)
+      if (meas->present[i]) mod->idx[k] = i, mod->target[k++] = meas->dev[i];
+    return DYN_OK;
+  }
+  mod->m = pc->nzones;
+  mod->pt_zone = malloc((size_t)pc->npts * sizeof *mod->pt_zone);
+  mod->zone_n = calloc((size_t)pc->nzones, sizeof *mod->zone_n);
+  mod->target = calloc((size_t)pc->nzones, sizeof *mod->target);
+  if (!mod->pt_zone || !mod->zone_n || !mod->target) return dyn_err_set(err, DYN_ENOMEM, "identify: out of memory");
+  for (int i = 0; i < pc->npts; i++) {
+    mod->pt_zone[i] = meas->present[i] ? pc->pts[i].zone : -1;
+    if (mod->pt_zone[i] < 0) continue;
+    mod->zone_n[mod->pt_zone[i]]++;
+    mod->target[mod->pt_zone[i]] += meas->dev[i];
+  }
+  for (int z = 0; z < pc->nzones; z++) {
+    if (!mod->zone_n[z])
+      return dyn_err_set(err, DYN_EINVAL, "identify: --zones: zone %s has no measured point", pc->zone_names[z]);
+    mod->target[z] /= mod->zone_n[z];
+  }
+  return DYN_OK;
+}
+
+static int alloc_work(ident_model *mod, dyn_err *err) {
+  size_t n1 = (size_t)mod->n + 1;
+  mod->devs = malloc(n1 * mod->npts * sizeof *mod->devs);
+  mod->rcol = malloc(n1 * mod->m * sizeof *mod->rcol);
+  mod->col_err = calloc(n1, sizeof *mod->col_err);
+  mod->col_rc = calloc(n1, sizeof *mod->col_rc);
+  mod->rx = malloc((size_t)mod->n * sizeof *mod->rx);
+  mod->rr = malloc((size_t)mod->m * sizeof *mod->rr);
+  mod->jx = malloc((size_t)mod->n * sizeof *mod->jx);
+  mod->jJ = malloc((size_t)mod->m * mod->n * sizeof *mod->jJ);
+  if (!mod->devs || !mod->rcol || !mod->col_err || !mod->col_rc || !mod->rx || !mod->rr || !mod->jx || !mod->jJ)
+    return dyn_err_set(err, DYN_ENOMEM, "identify: out of memory");
+  return DYN_OK;
+}
+
+int ident_model_create(const sim_machine *m, const ident_set *s, const sim_piece *pc, const sim_meas *meas,
+                       const ident_model_opts *o, ident_model **out, dyn_err *err) {
+  if (!m || !s || !pc || !meas || !out) return dyn_err_set(err, DYN_EINVAL, "identify: NULL argument");
+  *out = NULL;
+  if (s->n < 1) return dyn_err_set(err, DYN_EINVAL, "identify: no unknowns");
+  if (meas->npts != pc->npts)
+    return dyn_err_set(err, DYN_EINVAL, "identify: measurement of %d points, plan of %d", meas->npts, pc->npts);
+  ident_model_opts def;
+  if (!o) ident_model_opts_init(&def), o = &def;
+  ident_model *mod = calloc(1, sizeof *mod);
+  if (!mod) return dyn_err_set(err, DYN_ENOMEM, "identify: out of memory");
+  mod->nominal = *m;
+  mod->set = *s;
+  mod->n = s->n;
+  mod->npts = pc->npts;
+  mod->zones = o->zones;
+  mod->sigma = 1e-6;
+  mod->threads = o->threads > 0 ? o->threads : omp_get_max_threads();
+  mod->progress = o->progress;
+  mod->progress_ctx = o->progress_ctx;
+  mod->fwd = o->forward;
+  mod->fctx = o->forward_ctx;
+  int rc = setup_data(mod, pc, meas, err);
+  if (!rc && !mod->fwd) {
+    rc = ident_sim_ctx_create(m, &mod->own, err);
+    mod->fwd = ident_forward_sim;
+    mod->fctx = mod->own;
+    if (!rc && mod->own->pc.npts != pc->npts)
+      rc = dyn_err_set(err, DYN_EINVAL, "identify: plan of %d points, machine's piece has %d", pc->npts,
+                       mod->own->pc.npts);
+  }
+  if (!rc) rc = alloc_work(mod, err);
+  if (rc) {
+    ident_model_free(&mod);
+    return rc;
+  }
+  *out = mod;
+  return DYN_OK;
+}
+
+void ident_model_free(ident_model **pm) {
+  if (!pm || !*pm) return;
+  ident_model *mod = *pm;
+  ident_sim_ctx_free(&mod->own);
+  free(mod->idx);
+  free(mod->pt_zone);
+  free(mod->zone_n);
+  free(mod->target);
+  free(mod->devs);
+  free(mod->rcol);
+  free(mod->col_err);
+  free(mod->col_rc);
+  free(mod->rx);
+  free(mod->rr);
+  free(mod->jx);
+  free(mod->jJ);
+  free(mod);
+  *pm = NULL;
+}
+
+int ident_model_n(const ident_model *mod) { return mod->n; }
+const ident_set *ident_model_set(const ident_model *mod) { return &mod->set; }
+int ident_model_m(const ident_model *mod) { return mod->m; }
+void ident_model_set_sigma(ident_model *mod, double sigma) {
+  mod->sigma = sigma;
+  mod->r_valid = mod->j_valid = 0;
+}
+double ident_model_sigma(const ident_model *mod) { return mod->sigma; }
+long ident_model_evals(const ident_model *mod) { return mod->evals; }
+const dyn_err *ident_model_last_error(const ident_model *mod) { return &mod->last; }
+
+/* Residuals of simulated deviations dev (npts) into r (m). */
+static void dev_to_res(const ident_model *mod, const double *dev, double *r) {
+  if (!mod->zones) {
+    for (int k = 0; k < mod->m; k++) r[k] = (dev[mod->idx[k]] - mod->target[k]) / mod->sigma;
+    return;
+  }
+  for (int z = 0; z < mod->m; z++) r[z] = 0;
+  for (int i = 0; i < mod->npts; i++)
+    if (mod->pt_zone[i] >= 0) r[mod->pt_zone[i]] += dev[i];
+  for (int z = 0; z < mod->m; z++)
+    r[z] = (r[z] / mod->zone_n[z] - mod->target[z]) / (mod->sigma / sqrt((double)mod->zone_n[z]));
+}
+
+/* One simulation at p into dev; thread-safe (own machine copy). */
+static int simulate(const ident_model *mod, const double *p, double *dev, dyn_err *err) {
+  sim_machine act;
+  int rc = ident_set_apply(&mod->set, &mod->nominal, p, &act, err);
+  if (!rc) rc = mod->fwd(mod->fctx, &mod->nominal, &act, dev, err);
+  return rc;
+}
+
+static void report(ident_model *mod, const char *stage) {
+  if (mod->progress) mod->progress(mod->progress_ctx, stage, (int)mod->evals);
+}
+
+int ident_model_residual(void *vm, const double *p, double *r) {
+  ident_model *mod = vm;
+  if (mod->r_valid && memcmp(p, mod->rx, (size_t)mod->n * sizeof *p) == 0) {
+    memcpy(r, mod->rr, (size_t)mod->m * sizeof *r);
+    return 0;
+  }
+  int rc = simulate(mod, p, mod->devs, &mod->last);
+  mod->evals++;
+  if (rc) return rc;
+  dev_to_res(mod, mod->devs, r);
+  memcpy(mod->rx, p, (size_t)mod->n * sizeof *p);
+  memcpy(mod->rr, r, (size_t)mod->m * sizeof *r);
+  mod->r_valid = 1;
+  report(mod, "residual");
+  return 0;
+}
+
+/* Step of column j at p: forward, or backward when the forward step would
+ * leave the box (the simulation is never run outside the bounds). */
+static double col_step(const ident_unknown *u, double pj) {
+  double h = u->fd_step;
+  return pj + h <= u->hi ? h : -h;
+}
+
+int ident_model_jacobian(void *vm, const double *p, double *J) {
+  ident_model *mod = vm;
+  int n = mod->n, m = mod->m;
+  if (mod->j_valid && memcmp(p, mod->jx, (size_t)n * sizeof *p) == 0) {
+    memcpy(J, mod->jJ, (size_t)m * n * sizeof *J);
+    return 0;
+  }
+  int need_base = !(mod->r_valid && memcmp(p, mod->rx, (size_t)n * sizeof *p) == 0);
+  int ncols = n + need_base; /* column n: the base point */
+#pragma omp parallel for schedule(dynamic, 1) num_threads(mod->threads)
+  for (int k = 0; k < ncols; k++) {
+    double pk[IDENT_MAX_UNKNOWNS];
+    memcpy(pk, p, (size_t)n * sizeof *p);
+    if (k < n) pk[k] += col_step(&mod->set.u[k], p[k]);
+    double *dev = mod->devs + (size_t)k * mod->npts;
+    dyn_err_clear(&mod->col_err[k]);
+    mod->col_rc[k] = simulate(mod, pk, dev, &mod->col_err[k]);
+    if (!mod->col_rc[k]) dev_to_res(mod, dev, mod->rcol + (size_t)k * m);
+  }
+  mod->evals += ncols;
+  for (int k = 0; k < ncols; k++)
+    if (mod->col_rc[k]) {
+      mod->last = mod->col_err[k];
+      if (k < n) dyn_err_prefix(&mod->last, "Jacobian column %d (%s)", k, mod->set.u[k].name);
+      return mod->col_rc[k];
+    }
+  if (need_base) {
+    memcpy(mod->rx, p, (size_t)n * sizeof *p);
+    memcpy(mod->rr, mod->rcol + (size_t)n * m, (size_t)m * sizeof *mod->rr);
+    mod->r_valid = 1;
+  }
+  for (int k = 0; k < n; k++) {
+    double h = col_step(&mod->set.u[k], p[k]);
+    const double *rk = mod->rcol + (size_t)k * m;
+    for (int i = 0; i < m; i++) J[(size_t)i * n + k] = (rk[i] - mod->rr[i]) / h;
+  }
+  memcpy(mod->jx, p, (size_t)n * sizeof *p);
+  memcpy(mod->jJ, J, (size_t)m * n * sizeof *J);
+  mod->j_valid = 1;
+  report(mod, "jacobian");
+  return 0;
+}
+
+int ident_model_residual_prior(void *vm, const double *p, double *r) {
+  ident_model *mod = vm;
+  int rc = ident_model_residual(vm, p, r);
+  if (rc) return rc;
+  for (int j = 0; j < mod->n; j++) r[mod->m + j] = p[j] / mod->set.u[j].prior;
+  return 0;
+}
+
+int ident_model_jacobian_prior(void *vm, const double *p, double *J) {
+  ident_model *mod = vm;
+  int rc = ident_model_jacobian(vm, p, J);
+  if (rc) return rc;
+  int n = mod->n;
+  double *Jp = J + (size_t)mod->m * n;
+  memset(Jp, 0, (size_t)n * n * sizeof *Jp);
+  for (int j = 0; j < n; j++) Jp[(size_t)j * n + j] = 1 / mod->set.u[j].prior;
+  return 0;
+}

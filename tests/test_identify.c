@@ -1,0 +1,300 @@
+/* Identification core (docs/identify.md): the unknowns <-> machine mapping,
+ * the solver path on a linear surrogate against closed-form ridge solutions
+ * (estimate, posterior covariance, identifiable flags, estimated sigma,
+ * missing points, determinism over thread counts, Ceres and Ipopt), and the
+ * forward model with the controller's tool path against sim_run. */
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "testutil.h"
+
+#include "ident/identify.h"
+#include "sim/caseio.h"
+#include "sim/simulate.h"
+
+static sim_machine load_default(void) {
+  sim_machine m;
+  dyn_err err;
+  assert_int_equal(sim_case_load_embedded("default.yaml", &m, &err), 0);
+  return m;
+}
+
+/* ---- mapping --------------------------------------------------------------- */
+
+static void test_mapping_round_trip(void **state) {
+  (void)state;
+  sim_machine m = load_default();
+  ident_set s;
+  dyn_err err;
+  assert_int_equal(ident_set_build(&m, NULL, 1, &s, &err), 0);
+  assert_int_equal(s.nservo, 25);
+  assert_true(s.n >= 25 + 10);
+  double p[IDENT_MAX_UNKNOWNS], q[IDENT_MAX_UNKNOWNS];
+  for (int j = 0; j < s.n; j++) /* deterministic points inside the bounds */
+    p[j] = fmax(s.u[j].lo, fmin(s.u[j].hi, 0.3 * sin(1.7 * j + 0.4)));
+  sim_machine out;
+  assert_int_equal(ident_set_apply(&s, &m, p, &out, &err), 0);
+  ident_set_read(&s, &out, q);
+  for (int j = 0; j < s.n; j++) assert_close(q[j], p[j], 1e-12, 1e-12, "p read back from the applied machine");
+  /* edge meaning: X.kv relative, vel_loop Kvp up and Ti down, X backlash in 0.01 mm */
+  assert_close(out.axis[SIM_X].kv, m.axis[SIM_X].kv * (1 + p[0]), 0, 1e-14, "X kv = kv0 (1 + p)");
+  assert_close(out.axis[SIM_X].kvp, m.axis[SIM_X].kvp * (1 + p[1]), 0, 1e-14, "X Kvp = Kvp0 (1 + p)");
+  assert_close(out.axis[SIM_X].ti, m.axis[SIM_X].ti * (1 - p[1]), 0, 1e-14, "X Ti = Ti0 (1 - p)");
+  assert_close(out.axis[SIM_X].backlash, m.axis[SIM_X].backlash + p[4] * 1e-5, 1e-18, 1e-12, "X backlash");
+  assert_close(s.u[4].lo, -m.axis[SIM_X].backlash / 1e-5, 1e-12, 0, "X backlash lower bound = absolute 0");
+  /* rotary backlash unit: sim_sens_apply's angle for 0.01 mm */
+  sim_sens_opts so;
+  sim_sens_opts_init(&so);
+  so.backlash = 1e-5;
+  sim_machine mb;
+  assert_int_equal(sim_sens_apply(&m, &so, SIM_A, SIM_SENS_BACKLASH, &mb, &err), 0);
+  assert_close(s.u[3 * 5 + 4].unit_edge * M_PI / 180, mb.axis[SIM_A].backlash - m.axis[SIM_A].backlash, 1e-15, 1e-12,
+               "A backlash unit in rad");
+  /* the selection */
+  assert_int_equal(ident_set_build(&m, "A.backlash,X.kv", 0, &s, &err), 0);
+  assert_int_equal(s.n, 2);
+  assert_int_equal(s.u[0].axis, SIM_X);
+  assert_int_equal(s.u[1].mode, SIM_SENS_BACKLASH);
+  assert_int_equal(ident_set_build(&m, "X.kvv", 0, &s, &err), DYN_EINVAL);
+  assert_non_null(strstr(err.msg, "X.kvv"));
+  assert_int_equal(ident_set_build(&m, "X.kv,X.kv", 0, &s, &err), DYN_EINVAL);
+  assert_int_equal(ident_set_build(&m, "Q.kv", 0, &s, &err), DYN_EINVAL);
+}
+
+/* ---- the linear surrogate -------------------------------------------------- */
+
+#define NP 4
+typedef struct lin {
+  const ident_set *s;
+  int npts;
+  double A[200][NP]; /* m per unit of p */
+} lin;
+
+/* dev = A p(machine): p read back through the table, so the whole mapping is exercised. */
+static int lin_forward(void *ctx, const sim_machine *ctl, const sim_machine *act, double *dev, dyn_err *err) {
+  (void)ctl;
+  (void)err;
+  const lin *L = ctx;
+  double p[IDENT_MAX_UNKNOWNS];
+  ident_set_read(L->s, act, p);
+  for (int i = 0; i < L->npts; i++) {
+    dev[i] = 0;
+    for (int j = 0; j < NP; j++) dev[i] += L->A[i][j] * p[j];
+  }
+  return 0;
+}
+
+/* Solves the n x n system M x = b by Gauss-Jordan (small, well conditioned). */
+static void solve_small(int n, double M[NP][NP], double *b, double inv[NP][NP]) {
+  double a[NP][2 * NP + 1];
+  for (int i = 0; i < n; i++) {
+    for (int j = 0; j < n; j++) a[i][j] = M[i][j], a[i][n + j] = i == j;
+    a[i][2 * n] = b[i];
+  }
+  for (int c = 0; c < n; c++) {
+    int piv = c;
+    for (int i = c + 1; i < n; i++)
+      if (fabs(a[i][c]) > fabs(a[piv][c])) piv = i;
+    for (int j = 0; j <= 2 * n; j++) {
+      double t = a[c][j];
+      a[c][j] = a[piv][j];
+      a[piv][j] = t;
+    }
+    for (int i = 0; i < n; i++) {
+      if (i == c) continue;
+      double f = a[i][c] / a[c][c];
+      for (int j = 0; j <= 2 * n; j++) a[i][j] -= f * a[c][j];
+    }
+  }
+  for (int i = 0; i < n; i++) {
+    b[i] = a[i][2 * n] / a[i][i];
+    for (int j = 0; j < n; j++) inv[i][j] = a[i][n + j] / a[i][i];
+  }
+}
+
+/* Ridge: x = (A^T A / s^2 + S^-2)^-1 A^T y / s^2 over the present rows, C = the inverse. */
+static void ridge(const lin *L, const ident_set *s, const double *y, const unsigned char *present, double sigma,
+                  double *x, double C[NP][NP]) {
+  double M[NP][NP] = {{0}}, b[NP] = {0};
+  for (int i = 0; i < L->npts; i++) {
+    if (!present[i]) continue;
+    for (int j = 0; j < NP; j++) {
+      b[j] += L->A[i][j] * y[i] / (sigma * sigma);
+      for (int k = 0; k < NP; k++) M[j][k] += L->A[i][j] * L->A[i][k] / (sigma * sigma);
+    }
+  }
+  for (int j = 0; j < NP; j++) M[j][j] += 1 / (s->u[j].prior * s->u[j].prior);
+  solve_small(NP, M, b, C);
+  memcpy(x, b, sizeof b);
+}
+
+typedef struct lin_case {
+  sim_machine m;
+  ident_set s;
+  sim_piece pc;
+  lin L;
+  sim_meas meas;
+  double y[200];
+  unsigned char present[200];
+} lin_case;
+
+/* Four unknowns: X.kv strongly determined, Y.kv weakly (std > 0.5 prior),
+ * Z.kv not at all (zero column), A.backlash strongly. */
+static void lin_setup(lin_case *c) {
+  dyn_err err;
+  c->m = load_default();
+  assert_int_equal(ident_set_build(&c->m, "X.kv,Y.kv,Z.kv,A.backlash", 0, &c->s, &err), 0);
+  assert_int_equal(sim_piece_build(&c->m, SIM_PIECE_S, &c->pc, &err), 0);
+  int npts = c->pc.npts;
+  assert_true(npts <= 200);
+  c->L.s = &c->s;
+  c->L.npts = npts;
+  const double ptrue[NP] = {-0.12, 0.05, 0.0, 1.5};
+  for (int i = 0; i < npts; i++) {
+    double t = (double)i / npts;
+    c->L.A[i][0] = 20e-6 * sin(6.1 * t + 0.3);
+    c->L.A[i][1] = 0.01e-6 * cos(3.3 * t);
+    c->L.A[i][2] = 0;
+    c->L.A[i][3] = 1e-6 * (t > 0.5 ? 1 : -0.5);
+    double noise = 1e-6 * sin(97.0 * i * i + 1.3); /* deterministic misfit, about 0.7 um RMS */
+    c->y[i] = noise;
+    for (int j = 0; j < NP; j++) c->y[i] += c->L.A[i][j] * ptrue[j];
+    c->present[i] = (i % 17) != 3; /* some points missing */
+  }
+  memset(&c->meas, 0, sizeof c->meas);
+  c->meas.npts = npts;
+  c->meas.dev = c->y;
+  c->meas.present = c->present;
+  for (int i = 0; i < npts; i++) c->meas.npresent += c->present[i];
+}
+
+static void lin_run(lin_case *c, int solver, double noise, int threads, ident_result *r) {
+  ident_model_opts mo;
+  ident_model_opts_init(&mo);
+  mo.forward = lin_forward;
+  mo.forward_ctx = &c->L;
+  mo.threads = threads;
+  ident_model *mod = NULL;
+  dyn_err err;
+  assert_int_equal(ident_model_create(&c->m, &c->s, &c->pc, &c->meas, &mo, &mod, &err), 0);
+  assert_int_equal(ident_model_m(mod), c->meas.npresent);
+  ident_opts o;
+  ident_opts_init(&o);
+  o.solver = solver;
+  o.noise = noise;
+  assert_int_equal(ident_solve(mod, &o, r, &err), 0);
+  ident_model_free(&mod);
+}
+
+static void check_ridge(lin_case *c, const ident_result *r, double sigma, double xtol, const char *what) {
+  double x[NP], C[NP][NP];
+  char msg[160];
+  ridge(&c->L, &c->s, c->y, c->present, sigma, x, C);
+  for (int j = 0; j < NP; j++) {
+    snprintf(msg, sizeof msg, "%s: p[%d] vs ridge closed form", what, j);
+    assert_close(r->est[j].p, x[j], xtol, 0, msg);
+    snprintf(msg, sizeof msg, "%s: posterior std[%d] vs (A'A/s2 + S^-2)^-1", what, j);
+    assert_close(r->est[j].p_std, sqrt(C[j][j]), 0, 1e-5, msg);
+  }
+  snprintf(msg, sizeof msg, "%s: correlation X.kv, A.backlash", what);
+  assert_close(r->corr[0 * NP + 3], C[0][3] / sqrt(C[0][0] * C[3][3]), 1e-6, 0, msg);
+}
+
+static void test_linear_ceres(void **state) {
+  (void)state;
+  lin_case *c = calloc(1, sizeof *c);
+  lin_setup(c);
+  ident_result r;
+  lin_run(c, IDENT_SOLVER_CERES, 1e-6, 1, &r);
+  assert_true(r.converged);
+  check_ridge(c, &r, 1e-6, 1e-7, "ceres, sigma 1 um");
+  /* identifiable: X.kv and A.backlash yes; Y.kv weak (prior-dominated); Z.kv undetermined */
+  assert_true(r.est[0].identifiable && r.est[3].identifiable);
+  assert_false(r.est[1].identifiable);
+  assert_false(r.est[1].undetermined);
+  assert_true(r.est[2].undetermined);
+  assert_false(r.est[2].identifiable);
+  assert_close(r.est[2].p_std, c->s.u[2].prior, 0, 1e-6, "Z.kv: posterior std = prior width");
+  assert_close(r.est[0].value, c->m.axis[SIM_X].kv * 60.0 / 1000.0 * (1 + r.est[0].p), 0, 1e-12, "X.kv edge value");
+  /* determinism: same bits with 2 threads */
+  ident_result r2;
+  lin_run(c, IDENT_SOLVER_CERES, 1e-6, 2, &r2);
+  for (int j = 0; j < NP; j++) {
+    assert_memory_equal(&r.est[j].p, &r2.est[j].p, sizeof(double));
+    assert_memory_equal(&r.est[j].p_std, &r2.est[j].p_std, sizeof(double));
+  }
+  ident_result_free(&r);
+  ident_result_free(&r2);
+  sim_piece_free(&c->pc);
+  free(c);
+}
+
+static void test_linear_sigma_estimated(void **state) {
+  (void)state;
+  lin_case *c = calloc(1, sizeof *c);
+  lin_setup(c);
+  ident_result r;
+  lin_run(c, IDENT_SOLVER_CERES, 0, 1, &r);
+  /* closed form of the two-pass rule: ridge at 1 um, sigma = RMS misfit there, ridge again */
+  double x[NP], C[NP][NP], ss = 0;
+  ridge(&c->L, &c->s, c->y, c->present, 1e-6, x, C);
+  int np = 0;
+  for (int i = 0; i < c->L.npts; i++) {
+    if (!c->present[i]) continue;
+    double d = -c->y[i];
+    for (int j = 0; j < NP; j++) d += c->L.A[i][j] * x[j];
+    ss += d * d;
+    np++;
+  }
+  double sigma = sqrt(ss / np);
+  assert_true(r.sigma_estimated);
+  assert_close(r.sigma, sigma, 0, 1e-6, "estimated sigma = RMS misfit of the 1 um solve");
+  check_ridge(c, &r, sigma, 1e-5, "ceres, sigma estimated"); /* 1e-4 std: ftol stop */
+  ident_result_free(&r);
+  sim_piece_free(&c->pc);
+  free(c);
+}
+
+static void test_linear_ipopt(void **state) {
+  (void)state;
+  lin_case *c = calloc(1, sizeof *c);
+  lin_setup(c);
+  ident_result r;
+  lin_run(c, IDENT_SOLVER_IPOPT, 1e-6, 2, &r);
+  assert_true(r.converged);
+  check_ridge(c, &r, 1e-6, 1e-5, "ipopt, sigma 1 um");
+  ident_result_free(&r);
+  sim_piece_free(&c->pc);
+  free(c);
+}
+
+/* ---- the real forward model ------------------------------------------------- */
+
+static void test_forward_matches_sim_run(void **state) {
+  (void)state;
+  sim_machine m = load_default();
+  dyn_err err;
+  ident_sim_ctx *c = NULL;
+  assert_int_equal(ident_sim_ctx_create(&m, &c, &err), 0);
+  const sim_piece *pc = ident_sim_ctx_piece(c);
+  double *dev = calloc((size_t)pc->npts, sizeof *dev);
+  assert_int_equal(ident_forward_sim(c, &m, &m, dev, &err), 0);
+  sim_result r;
+  assert_int_equal(sim_run(&m, NULL, &r, &err), 0);
+  assert_int_equal(r.piece.npts, pc->npts);
+  for (int i = 0; i < pc->npts; i++) assert_close(dev[i], r.dev[i], 1e-15, 0, "ident_forward_sim vs sim_run");
+  sim_result_free(&r);
+  free(dev);
+  ident_sim_ctx_free(&c);
+  assert_null(c);
+}
+
+int main(void) {
+  const struct CMUnitTest tests[] = {
+      cmocka_unit_test(test_mapping_round_trip),     cmocka_unit_test(test_linear_ceres),
+      cmocka_unit_test(test_linear_sigma_estimated), cmocka_unit_test(test_linear_ipopt),
+      cmocka_unit_test(test_forward_matches_sim_run),
+  };
+  return cmocka_run_group_tests(tests, NULL, NULL);
+}
