@@ -1,9 +1,12 @@
 /* Kinematics of the [w B A Z b X Y t] tilting-table machine (docs/kinematics.md).
  *
  * Chain (bed frame <- workpiece frame):
- *   p_bed = trans(0,0,Z) trans(a_offset) rotx(A) trans(b_offset) roty(B)
+ *   p_bed = trans(0,0,Z) trans(a_offset) rot(d_A, A) trans(b_offset) rot(d_B, B)
  *           trans(wp_origin) Rwp p_w,   Rwp = rotx(wx) roty(wy) rotz(wz),
- * tool tip in the bed frame (X, Y, -L), tool axis (0,0,1) in the bed frame. */
+ *   d_A = rotz(a_tilt_z) roty(a_tilt_y) x,  d_B = rotz(b_tilt_z) rotx(b_tilt_x) y,
+ * tool tip in the bed frame (X, Y, -L), tool axis (0,0,1) in the bed frame.
+ * Without tilts rot(d_A, A) = rotx(A), rot(d_B, B) = roty(B) and every
+ * function takes the untilted code, unchanged from before the tilts existed. */
 #include "sim/kin.h"
 
 #include <math.h>
@@ -23,6 +26,12 @@ static sim_vec3 roty(double c, double s, sim_vec3 v) {
   return sim_v3(c * v.x + s * v.z, v.y, -s * v.x + c * v.z);
 }
 
+/* rot(d, t) v for the unit direction d, c = cos t, s = sin t (Rodrigues). */
+static sim_vec3 rot_about(sim_vec3 d, double c, double s, sim_vec3 v) {
+  sim_vec3 r = sim_v3_axpy(s, sim_v3_cross(d, v), sim_v3_scale(v, c));
+  return sim_v3_axpy((1.0 - c) * sim_v3_dot(d, v), d, r);
+}
+
 /* Rwp = rotx(wx) roty(wy) rotz(wz) as a matrix (the same order in every
  * function of this file). */
 static sim_mat3 wp_rotation(sim_vec3 w) {
@@ -33,18 +42,79 @@ static sim_mat3 wp_rotation(sim_vec3 w) {
   return r;
 }
 
+/* ---- axis lines and the per-machine cache --------------------------------- */
+
+int sim_kin_tilted(const sim_kinematics *k) {
+  return k->a_tilt_y != 0 || k->a_tilt_z != 0 || k->b_tilt_x != 0 || k->b_tilt_z != 0;
+}
+
+void sim_kin_axis_dirs(const sim_kinematics *k, sim_vec3 *d_a, sim_vec3 *d_b) {
+  int t = sim_kin_tilted(k);
+  /* rotz(tz) roty(ty) x = (cz cy, sz cy, -sy);  rotz(tz) rotx(tx) y = (-sz cx, cz cx, sx) */
+  if (d_a)
+    *d_a = t ? sim_v3(cos(k->a_tilt_z) * cos(k->a_tilt_y), sin(k->a_tilt_z) * cos(k->a_tilt_y), -sin(k->a_tilt_y))
+             : sim_v3(1, 0, 0);
+  if (d_b)
+    *d_b = t ? sim_v3(-sin(k->b_tilt_z) * cos(k->b_tilt_x), cos(k->b_tilt_z) * cos(k->b_tilt_x), sin(k->b_tilt_x))
+             : sim_v3(0, 1, 0);
+}
+
+void sim_kin_prepare(const sim_kinematics *k, sim_kin_cache *c) {
+  c->k = *k;
+  c->rwp = wp_rotation(k->wp_rot);
+  c->tilted = sim_kin_tilted(k);
+  sim_kin_axis_dirs(k, &c->d_a, &c->d_b);
+}
+
+void sim_kin_axis_line(const sim_kinematics *k, int axis, sim_vec3 *point, sim_vec3 *dir) {
+  /* At A = B = 0 both rotations are the identity, so p_w = Rwp^T (p - b_offset
+   * - wp_origin) for a point p of the cradle frame taken from the A axis origin:
+   * the A axis is t d_A there, the B axis b_offset + t d_B. */
+  sim_mat3 r = wp_rotation(k->wp_rot);
+  sim_vec3 d_a, d_b;
+  sim_kin_axis_dirs(k, &d_a, &d_b);
+  sim_vec3 base = axis == SIM_A ? sim_v3_scale(sim_v3_add(k->b_offset, k->wp_origin), -1.0)
+                                : sim_v3_scale(k->wp_origin, -1.0);
+  *point = sim_m3_apply_t(&r, base);
+  *dir = sim_m3_apply_t(&r, axis == SIM_A ? d_a : d_b);
+}
+
 /* ---- forward kinematics, closed form ------------------------------------ */
 
-void sim_fk(const sim_kinematics *k, const double q[SIM_NAXES], sim_vec3 *tip, sim_vec3 *axis) {
+/* p_w = Rwp^T ( R_B^T ( R_A^T ((X, Y, -L - Z) - a) - b ) - o ),
+ * k_w = Rwp^T R_B^T R_A^T (0,0,1). */
+static void fk_core(const sim_kinematics *k, const sim_mat3 *rwp, int tilted, sim_vec3 d_a, sim_vec3 d_b,
+                    const double q[SIM_NAXES], sim_vec3 *tip, sim_vec3 *axis) {
   double ca = cos(q[SIM_A]), sa = sin(q[SIM_A]), cb = cos(q[SIM_B]), sb = sin(q[SIM_B]);
-  sim_mat3 rwp = wp_rotation(k->wp_rot);
+  if (!tilted) {
+    if (tip) {
+      sim_vec3 t = sim_v3(q[SIM_X], q[SIM_Y], -k->tool_length - q[SIM_Z]);
+      sim_vec3 v = rotx(ca, -sa, sim_v3_sub(t, k->a_offset));
+      v = roty(cb, -sb, sim_v3_sub(v, k->b_offset));
+      *tip = sim_m3_apply_t(rwp, sim_v3_sub(v, k->wp_origin));
+    }
+    if (axis) *axis = sim_m3_apply_t(rwp, sim_v3(-ca * sb, sa, ca * cb));
+    return;
+  }
   if (tip) {
     sim_vec3 t = sim_v3(q[SIM_X], q[SIM_Y], -k->tool_length - q[SIM_Z]);
-    sim_vec3 v = rotx(ca, -sa, sim_v3_sub(t, k->a_offset));
-    v = roty(cb, -sb, sim_v3_sub(v, k->b_offset));
-    *tip = sim_m3_apply_t(&rwp, sim_v3_sub(v, k->wp_origin));
+    sim_vec3 v = rot_about(d_a, ca, -sa, sim_v3_sub(t, k->a_offset));
+    v = rot_about(d_b, cb, -sb, sim_v3_sub(v, k->b_offset));
+    *tip = sim_m3_apply_t(rwp, sim_v3_sub(v, k->wp_origin));
   }
-  if (axis) *axis = sim_m3_apply_t(&rwp, sim_v3(-ca * sb, sa, ca * cb));
+  if (axis) *axis = sim_m3_apply_t(rwp, rot_about(d_b, cb, -sb, rot_about(d_a, ca, -sa, sim_v3(0, 0, 1))));
+}
+
+void sim_fk(const sim_kinematics *k, const double q[SIM_NAXES], sim_vec3 *tip, sim_vec3 *axis) {
+  sim_mat3 rwp = wp_rotation(k->wp_rot);
+  int tilted = sim_kin_tilted(k);
+  sim_vec3 d_a = {1, 0, 0}, d_b = {0, 1, 0};
+  if (tilted) sim_kin_axis_dirs(k, &d_a, &d_b);
+  fk_core(k, &rwp, tilted, d_a, d_b, q, tip, axis);
+}
+
+void sim_fk_cached(const sim_kin_cache *c, const double q[SIM_NAXES], sim_vec3 *tip, sim_vec3 *axis) {
+  fk_core(&c->k, &c->rwp, c->tilted, c->d_a, c->d_b, q, tip, axis);
 }
 
 /* ---- forward kinematics through 4x4 homogeneous transforms --------------- */
@@ -106,14 +176,23 @@ static sim_vec3 h_apply(hmat a, sim_vec3 v, double w) {
   return sim_v3(out[0], out[1], out[2]);
 }
 
+/* Rotation by ang about the tilted axis line T e_i, T = rotz(tz) rot_j(tj):
+ * T rot_i(ang) T^T (T maps e_i to the line's direction). Untilted: rot_i(ang). */
+static hmat h_tilted_rot(int i, double ang, int j, double tj, double tz) {
+  hmat r = h_rot(i, ang);
+  if (tj == 0 && tz == 0) return r;
+  hmat t = h_mul(h_rot(2, tz), h_rot(j, tj));
+  return h_mul(t, h_mul(r, h_rigid_inverse(t)));
+}
+
 void sim_fk_transforms(const sim_kinematics *k, const double q[SIM_NAXES], sim_vec3 *tip, sim_vec3 *axis) {
   /* workpiece side: bed <- workpiece */
   hmat wp = h_mul(h_rot(0, k->wp_rot.x), h_mul(h_rot(1, k->wp_rot.y), h_rot(2, k->wp_rot.z)));
   hmat t = h_trans(sim_v3(0, 0, q[SIM_Z]));
   t = h_mul(t, h_trans(k->a_offset));
-  t = h_mul(t, h_rot(0, q[SIM_A]));
+  t = h_mul(t, h_tilted_rot(0, q[SIM_A], 1, k->a_tilt_y, k->a_tilt_z));
   t = h_mul(t, h_trans(k->b_offset));
-  t = h_mul(t, h_rot(1, q[SIM_B]));
+  t = h_mul(t, h_tilted_rot(1, q[SIM_B], 0, k->b_tilt_x, k->b_tilt_z));
   t = h_mul(t, h_trans(k->wp_origin));
   t = h_mul(t, wp);
   /* tool side: bed <- tool, T40 trans(X,0,0) T54 trans(0,Y,0), Pt = (0,0,-L) */
@@ -149,11 +228,17 @@ static double into_travel(const sim_axis *a, double x) {
 }
 
 /* Linear axes for given rotary angles by inverting the chain:
- * (X, Y, -L - Z) = a + rotx(A) (b + roty(B) (o + Rwp p_w)). */
-static void linear_axes(const sim_kinematics *k, const sim_mat3 *rwp, sim_vec3 tip, double q[SIM_NAXES]) {
-  sim_vec3 v = sim_v3_add(sim_m3_apply(rwp, tip), k->wp_origin);
-  v = sim_v3_add(roty(cos(q[SIM_B]), sin(q[SIM_B]), v), k->b_offset);
-  v = sim_v3_add(rotx(cos(q[SIM_A]), sin(q[SIM_A]), v), k->a_offset);
+ * (X, Y, -L - Z) = a + R_A (b + R_B (o + Rwp p_w)). */
+static void linear_axes(const sim_kin_cache *c, sim_vec3 tip, double q[SIM_NAXES]) {
+  const sim_kinematics *k = &c->k;
+  sim_vec3 v = sim_v3_add(sim_m3_apply(&c->rwp, tip), k->wp_origin);
+  if (!c->tilted) {
+    v = sim_v3_add(roty(cos(q[SIM_B]), sin(q[SIM_B]), v), k->b_offset);
+    v = sim_v3_add(rotx(cos(q[SIM_A]), sin(q[SIM_A]), v), k->a_offset);
+  } else {
+    v = sim_v3_add(rot_about(c->d_b, cos(q[SIM_B]), sin(q[SIM_B]), v), k->b_offset);
+    v = sim_v3_add(rot_about(c->d_a, cos(q[SIM_A]), sin(q[SIM_A]), v), k->a_offset);
+  }
   q[SIM_X] = v.x;
   q[SIM_Y] = v.y;
   q[SIM_Z] = -k->tool_length - v.z;
@@ -185,44 +270,93 @@ static int check_inputs(sim_vec3 tip, sim_vec3 axis, dyn_err *err) {
   return DYN_OK;
 }
 
-int sim_ik(const sim_machine *m, sim_vec3 tip, sim_vec3 axis, const double *q_prev, double q[SIM_NAXES],
-           dyn_err *err) {
-  int rc = check_inputs(tip, axis, err);
-  if (rc) return rc;
-  sim_mat3 rwp = wp_rotation(m->kin.wp_rot);
-  sim_vec3 kt = sim_m3_apply(&rwp, sim_v3_unit(axis)); /* = (-cA sB, sA, cA cB) */
+static int singular_error(double a, double cos_a, dyn_err *err) {
+  return dyn_err_set(err, DYN_ESINGULAR,
+                     "IK: tool axis at A = %.3f deg (|cos A| = %.2g < %g): rotary axis B is undetermined "
+                     "(singularity)",
+                     a * DEG_PER_RAD, cos_a, SIM_IK_SINGULAR_COS_DEFAULT);
+}
+
+/* Rotary angles of both branches for the unit tool axis kt in the B-table
+ * frame, untilted chain: kt = (-cosA sinB, sinA, cosA cosB). */
+static int rotary_untilted(sim_vec3 kt, double cand[2][SIM_NAXES], dyn_err *err) {
   double cos_a = hypot(kt.x, kt.z);
   double a1 = atan2(kt.y, cos_a);
-  if (cos_a < SIM_IK_SINGULAR_COS_DEFAULT)
-    return dyn_err_set(err, DYN_ESINGULAR,
-                       "IK: tool axis at A = %.3f deg (|cos A| = %.2g < %g): rotary axis B is undetermined "
-                       "(singularity)",
-                       a1 * DEG_PER_RAD, cos_a, SIM_IK_SINGULAR_COS_DEFAULT);
+  if (cos_a < SIM_IK_SINGULAR_COS_DEFAULT) return singular_error(a1, cos_a, err);
   double b1 = atan2(-kt.x, kt.z);
   /* the two branches: (A, B) with cos A > 0 and (pi - A, B + pi) with cos A < 0 */
-  double cand[2][SIM_NAXES] = {{0, 0, 0, a1, b1}, {0, 0, 0, wrap_pi(M_PI - a1), wrap_pi(b1 + M_PI)}};
+  cand[0][SIM_A] = a1;
+  cand[0][SIM_B] = b1;
+  cand[1][SIM_A] = wrap_pi(M_PI - a1);
+  cand[1][SIM_B] = wrap_pi(b1 + M_PI);
+  return DYN_OK;
+}
+
+/* The same about the tilted lines d_A, d_B (docs/kinematics.md): the tool
+ * axis in the cradle frame, w = R_B kt = R_A^T z, keeps its component along
+ * d_B (d_B.w = d_B.kt) and along d_A (d_A.w = d_A.z), so
+ * w = alpha d_A + beta d_B +- g n / |n|, n = d_A x d_B, and A, B are the
+ * angles that turn w into z about d_A and kt into w about d_B. */
+static int rotary_tilted(const sim_kin_cache *c, sim_vec3 kt, double cand[2][SIM_NAXES], dyn_err *err) {
+  sim_vec3 da = c->d_a, db = c->d_b, n = sim_v3_cross(da, db), z = sim_v3(0, 0, 1);
+  double c12 = sim_v3_dot(da, db), nn = sim_v3_dot(n, n);
+  double za = da.z, kb = sim_v3_dot(db, kt);
+  double alpha = (za - c12 * kb) / nn, beta = (kb - c12 * za) / nn;
+  sim_vec3 w0 = sim_v3_axpy(alpha, da, sim_v3_scale(db, beta));
+  double g2 = 1.0 - sim_v3_dot(w0, w0), g = sqrt(fmax(g2, 0.0));
+  for (int br = 0; br < 2; br++) {
+    sim_vec3 w = sim_v3_axpy((br ? -g : g) / sqrt(nn), n, w0);
+    cand[br][SIM_A] = atan2(sim_v3_dot(da, sim_v3_cross(w, z)), w.z - za * za);
+    cand[br][SIM_B] = atan2(sim_v3_dot(db, sim_v3_cross(kt, w)), sim_v3_dot(kt, w) - kb * kb);
+  }
+  if (g2 < 0)
+    return dyn_err_set(err, DYN_ESINGULAR,
+                       "IK: tool axis %.4f deg from the B axis line is out of reach of the tilted rotary axes "
+                       "(near the A = %.3f deg singularity)",
+                       acos(fmin(fabs(kb), 1.0)) * DEG_PER_RAD, cand[0][SIM_A] * DEG_PER_RAD);
+  if (g < SIM_IK_SINGULAR_COS_DEFAULT) return singular_error(cand[0][SIM_A], g, err);
+  return DYN_OK;
+}
+
+/* Picks the branch and turn (sim_ik's rules) among cand, whose rotary
+ * angles are set, and completes its linear axes into q. */
+static int select_branch(const sim_machine *m, const sim_kin_cache *c, sim_vec3 tip, const double *q_prev,
+                         double cand[2][SIM_NAXES], double q[SIM_NAXES], dyn_err *err) {
   int best = -1;
   if (q_prev) {
     double dist[2];
-    for (int c = 0; c < 2; c++) {
-      cand[c][SIM_A] = nearest_turn(cand[c][SIM_A], q_prev[SIM_A]);
-      cand[c][SIM_B] = nearest_turn(cand[c][SIM_B], q_prev[SIM_B]);
-      dist[c] = fabs(cand[c][SIM_A] - q_prev[SIM_A]) + fabs(cand[c][SIM_B] - q_prev[SIM_B]);
+    for (int b = 0; b < 2; b++) {
+      cand[b][SIM_A] = nearest_turn(cand[b][SIM_A], q_prev[SIM_A]);
+      cand[b][SIM_B] = nearest_turn(cand[b][SIM_B], q_prev[SIM_B]);
+      dist[b] = fabs(cand[b][SIM_A] - q_prev[SIM_A]) + fabs(cand[b][SIM_B] - q_prev[SIM_B]);
     }
     best = dist[1] < dist[0] ? 1 : 0;
-    linear_axes(&m->kin, &rwp, tip, cand[best]);
+    linear_axes(c, tip, cand[best]);
     int ax = travel_violation(m, cand[best]);
     if (ax >= 0) return travel_error(m, cand[best], ax, err);
   } else {
-    for (int c = 0; c < 2; c++) {
-      cand[c][SIM_A] = into_travel(&m->axis[SIM_A], cand[c][SIM_A]);
-      cand[c][SIM_B] = into_travel(&m->axis[SIM_B], cand[c][SIM_B]);
-      linear_axes(&m->kin, &rwp, tip, cand[c]);
-      if (travel_violation(m, cand[c]) < 0 && (best < 0 || fabs(cand[c][SIM_A]) < fabs(cand[best][SIM_A])))
-        best = c;
+    for (int b = 0; b < 2; b++) {
+      cand[b][SIM_A] = into_travel(&m->axis[SIM_A], cand[b][SIM_A]);
+      cand[b][SIM_B] = into_travel(&m->axis[SIM_B], cand[b][SIM_B]);
+      linear_axes(c, tip, cand[b]);
+      if (travel_violation(m, cand[b]) < 0 && (best < 0 || fabs(cand[b][SIM_A]) < fabs(cand[best][SIM_A])))
+        best = b;
     }
     if (best < 0) return travel_error(m, cand[0], travel_violation(m, cand[0]), err);
   }
   memcpy(q, cand[best], sizeof cand[best]);
   return DYN_OK;
+}
+
+int sim_ik(const sim_machine *m, sim_vec3 tip, sim_vec3 axis, const double *q_prev, double q[SIM_NAXES],
+           dyn_err *err) {
+  int rc = check_inputs(tip, axis, err);
+  if (rc) return rc;
+  sim_kin_cache c;
+  sim_kin_prepare(&m->kin, &c);
+  sim_vec3 kt = sim_m3_apply(&c.rwp, sim_v3_unit(axis)); /* = R_B^T R_A^T z in the B-table frame */
+  double cand[2][SIM_NAXES] = {{0}};
+  rc = c.tilted ? rotary_tilted(&c, kt, cand, err) : rotary_untilted(kt, cand, err);
+  if (rc) return rc;
+  return select_branch(m, &c, tip, q_prev, cand, q, err);
 }

@@ -46,6 +46,10 @@ const sim_param_desc sim_param_table[] = {
   P_GRP("kinematics", "wp_rot_x_deg", "deg", DEG, -180, 180, 0, 0, MA(kin.wp_rot.x), "workpiece set-up rotation about the table x axis"),
   P_GRP("kinematics", "wp_rot_y_deg", "deg", DEG, -180, 180, 0, 0, MA(kin.wp_rot.y), "workpiece set-up rotation about the table y axis"),
   P_GRP("kinematics", "wp_rot_z_deg", "deg", DEG, -180, 180, 0, 0, MA(kin.wp_rot.z), "workpiece set-up rotation about the table z axis"),
+  P_GRP("kinematics", "a_tilt_y_deg", "deg", DEG, -5, 5, 0, 0, MA(kin.a_tilt_y), "A axis line orientation error about y (ISO 230-7 EB0A)"),
+  P_GRP("kinematics", "a_tilt_z_deg", "deg", DEG, -5, 5, 0, 0, MA(kin.a_tilt_z), "A axis line orientation error about z (ISO 230-7 EC0A)"),
+  P_GRP("kinematics", "b_tilt_x_deg", "deg", DEG, -5, 5, 0, 0, MA(kin.b_tilt_x), "B axis line orientation error about the cradle x (ISO 230-7 EA0B)"),
+  P_GRP("kinematics", "b_tilt_z_deg", "deg", DEG, -5, 5, 0, 0, MA(kin.b_tilt_z), "B axis line orientation error about the cradle z (ISO 230-7 EC0B)"),
 
   /* controller (machine-wide cycles) */
   P_GRP("controller", "ipo_cycle_ms", "ms", 1e-3, 0.125, 20, 1, 0, MA(ctl.ipo_cycle), "interpolation cycle (MD10071 IPO_CYCLE_TIME)"),

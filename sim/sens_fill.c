@@ -5,20 +5,12 @@
 #include <string.h>
 
 #include "sens_impl.h"
+#include "sim/kin.h"
 
+/* Kept for the sensitivity code; the kinematics own the axis lines (with
+ * their tilts). */
 void sim_sens_axis_line(const sim_kinematics *k, int axis, sim_vec3 *point, sim_vec3 *dir) {
-  /* p_w = Rwp^T ( p_A - b_offset - wp_origin ) at A = B = 0, where the A axis
-   * is a_offset + t x in the Z-slide frame (p_A = t x) and the B axis is
-   * b_offset + t y in the cradle frame. Rwp = rotx roty rotz (docs/kinematics.md). */
-  double cx = cos(k->wp_rot.x), sx = sin(k->wp_rot.x), cy = cos(k->wp_rot.y), sy = sin(k->wp_rot.y);
-  double cz = cos(k->wp_rot.z), sz = sin(k->wp_rot.z);
-  sim_mat3 r = {{{cy * cz, -cy * sz, sy},
-                 {sx * sy * cz + cx * sz, -sx * sy * sz + cx * cz, -sx * cy},
-                 {-cx * sy * cz + sx * sz, cx * sy * sz + sx * cz, cx * cy}}};
-  sim_vec3 base = axis == SIM_A ? sim_v3_scale(sim_v3_add(k->b_offset, k->wp_origin), -1.0)
-                                : sim_v3_scale(k->wp_origin, -1.0);
-  *point = sim_m3_apply_t(&r, base);
-  *dir = sim_m3_apply_t(&r, axis == SIM_A ? sim_v3(1, 0, 0) : sim_v3(0, 1, 0));
+  sim_kin_axis_line(k, axis, point, dir);
 }
 
 unsigned sim_sens_affected(const double *delta, int nzones, double rel, double floor_abs) {

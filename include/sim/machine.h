@@ -71,17 +71,28 @@ typedef struct sim_axis {
   double mesh_damping;    /* N m s/rad */
 } sim_axis;
 
-/* The kinematic chain [w B A Z b X Y t] with its offsets (method.md sec. 1):
- *   p_bed = trans(0,0,Z) trans(a_offset) rotx(A) trans(b_offset) roty(B)
+/* The kinematic chain [w B A Z b X Y t] with its offsets (method.md sec. 1,
+ * docs/kinematics.md):
+ *   p_bed = trans(0,0,Z) trans(a_offset) rot(d_A, A) trans(b_offset) rot(d_B, B)
  *           trans(wp_origin) rot(wp_rot) p_w,
- * tool tip in the bed frame = (X, Y, -tool_length). All offsets zero gives the
- * paper's expansion. */
+ * rot(d, t): rotation by t about the unit direction d (right hand), with the
+ * rotary axis directions
+ *   d_A = rotz(a_tilt_z) roty(a_tilt_y) (1,0,0)  in the Z-slide frame,
+ *   d_B = rotz(b_tilt_z) rotx(b_tilt_x) (0,1,0)  in the A-cradle frame;
+ * all tilts zero gives rotx(A), roty(B). Tool tip in the bed frame =
+ * (X, Y, -tool_length). All offsets and tilts zero gives the paper's
+ * expansion. */
 typedef struct sim_kinematics {
   double tool_length;     /* m, spindle gauge line to tool tip */
   sim_vec3 a_offset;      /* m, a point of the A axis in the Z-slide frame */
   sim_vec3 b_offset;      /* m, a point of the B axis in the A-cradle frame (pivot offset) */
   sim_vec3 wp_origin;     /* m, workpiece origin in the B-table frame */
   sim_vec3 wp_rot;        /* rad, small set-up rotations about table x, y, z (applied z, y, x) */
+  /* orientation errors of the rotary axis average lines (ISO 230-7 location errors) */
+  double a_tilt_y;        /* rad, A axis line turned about y (EB0A; edge: deg) */
+  double a_tilt_z;        /* rad, A axis line turned about z (EC0A; edge: deg) */
+  double b_tilt_x;        /* rad, B axis line turned about the cradle's x (EA0B; edge: deg) */
+  double b_tilt_z;        /* rad, B axis line turned about the cradle's z (EC0B; edge: deg) */
 } sim_kinematics;
 
 typedef struct sim_controller {
