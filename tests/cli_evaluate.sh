@@ -3,11 +3,12 @@
 # keys other tools rely on, exit codes and file:line:column messages for bad
 # input, and the CE entry points on hand-checked data.
 # usage: cli_evaluate.sh PATH/TO/dynacc SOURCE_DIR
-# The sensitivity tables come from the cache ($DYNACC_CACHE_DIR or
-# ~/.cache/dynacc); the first run computes them (26 simulations).
+# The sensitivity tables are computed once (26 simulations) into a cache of
+# this run's own, so that no stale or foreign cache can decide the result.
 set -u
 bin=$1; src=$2
 tmp=$(mktemp -d); trap 'rm -rf "$tmp"' EXIT
+export DYNACC_CACHE_DIR="$tmp/cache"
 fails=0; passes=0
 check() { # check NAME CONDITION...
   local name=$1; shift
