@@ -2,6 +2,11 @@
  *
  * Loads the embedded default case and measures, for 1 and 2 OpenMP threads:
  *   (a) the full forward model, sim_run (both side surfaces, all 5 axes);
+ *   (a') the same on a prepared piece (sim_prepare once, then
+ *       sim_run_prepared with X kv changed by -10 %: piece, tool path and
+ *       plan reused, servo and contour run), and sim_prepare itself;
+ *   (a'') the 26-run zone sensitivity table (sim_sensitivity, -sens RUNS
+ *       runs per median, 0 = skip), 1 and 2 threads;
  *   (b) the servo part alone, sim_servo_follow on the planned commands of
  *       both passes, with the fast integrator (median of N runs) and with
  *       the CVODES reference (one run);
@@ -10,7 +15,7 @@
  * prints how far the fast result is from CVODES and whether the 1- and
  * 2-thread results are bit-identical.
  *
- * Usage: bench_sim [-n RUNS] [-c CASE] [-nocv] [-v] [-servo] [-substeps]
+ * Usage: bench_sim [-n RUNS] [-c CASE] [-nocv] [-v] [-servo] [-substeps] [-sens RUNS]
  *   defaults: 11 runs, default.yaml; -nocv: no CVODES run; -v: per-axis
  *   counts; -servo: only the fast servo part; -substeps: the fast
  *   integrator without the combined cycle maps (substeps_only). */
@@ -25,6 +30,7 @@
 #include "sim/caseio.h"
 #include "sim/feed.h"
 #include "sim/piece.h"
+#include "sim/sensitivity.h"
 #include "sim/servo.h"
 #include "sim/simulate.h"
 #include "sim/toolpath.h"
@@ -160,6 +166,70 @@ static int bench_run(const sim_machine *m, int threads, int runs, double *t_med,
   return DYN_OK;
 }
 
+/* sim_prepare (median over runs) and sim_run_prepared on one prepared
+ * object with X kv -10 % (the plan is cached after the first run, which is
+ * not timed). */
+static int bench_prepared(const sim_machine *m, int threads, int runs, double *t_med, double *c_med,
+                          double *c_prep, dyn_err *err) {
+  double *t = malloc(sizeof(double) * 3 * runs), *cpu = t + runs, *cp = t + 2 * runs;
+  if (!t) return DYN_ENOMEM;
+  omp_set_num_threads(threads);
+  sim_machine mk = *m;
+  mk.axis[SIM_X].kv *= 0.9;
+  sim_prepared *p = NULL;
+  for (int i = 0; i < runs; i++) {
+    sim_prepared_free(&p);
+    double c0 = cpu_s();
+    p = sim_prepare(m, NULL, err);
+    cp[i] = cpu_s() - c0;
+    if (!p) {
+      free(t);
+      return err->code;
+    }
+  }
+  int rc = sim_prepared_plan(p, &mk, err);
+  for (int i = 0; i < runs && !rc; i++) {
+    sim_result r;
+    double t0 = now_s(), c0 = cpu_s();
+    rc = sim_run_prepared(p, &mk, &r, err);
+    t[i] = now_s() - t0;
+    cpu[i] = cpu_s() - c0;
+    sim_result_free(&r);
+  }
+  sim_prepared_free(&p);
+  if (!rc) {
+    *t_med = median(t, runs);
+    *c_med = median(cpu, runs);
+    *c_prep = median(cp, runs);
+  }
+  free(t);
+  return rc;
+}
+
+/* The 26-run sensitivity table with the given thread count. */
+static int bench_sens(const sim_machine *m, int threads, int runs, double *t_med, double *c_med, dyn_err *err) {
+  double *t = malloc(sizeof(double) * 2 * runs), *cpu = t + runs;
+  if (!t) return DYN_ENOMEM;
+  sim_sens_opts o;
+  sim_sens_opts_init(&o);
+  o.threads = threads;
+  int rc = DYN_OK;
+  for (int i = 0; i < runs && !rc; i++) {
+    sim_sens_table tab;
+    double t0 = now_s(), c0 = cpu_s();
+    rc = sim_sensitivity(m, &o, &tab, err);
+    t[i] = now_s() - t0;
+    cpu[i] = cpu_s() - c0;
+    sim_sens_table_free(&tab);
+  }
+  if (!rc) {
+    *t_med = median(t, runs);
+    *c_med = median(cpu, runs);
+  }
+  free(t);
+  return rc;
+}
+
 static int bench_servo(const sim_machine *m, const bench_cmds *bc, int threads, int runs, sim_traj *act,
                        long *steps, double *t_med, double *c_med, dyn_err *err) {
   double *t = malloc(sizeof(double) * 2 * runs), *cpu = t + runs;
@@ -189,7 +259,7 @@ static void line(const char *what, int threads, double t, double cpu, long steps
 }
 
 int main(int argc, char **argv) {
-  int runs = 11, cv = 1, servo_only = 0;
+  int runs = 11, cv = 1, servo_only = 0, sens_runs = 3;
   const char *case_name = "default.yaml";
   for (int i = 1; i < argc; i++) {
     if (!strcmp(argv[i], "-n") && i + 1 < argc)
@@ -204,8 +274,10 @@ int main(int argc, char **argv) {
       servo_only = 1;
     else if (!strcmp(argv[i], "-substeps"))
       substeps = 1;
+    else if (!strcmp(argv[i], "-sens") && i + 1 < argc)
+      sens_runs = atoi(argv[++i]);
     else {
-      fprintf(stderr, "usage: bench_sim [-n RUNS] [-c EMBEDDED_CASE] [-nocv] [-v] [-servo] [-substeps]\n");
+      fprintf(stderr, "usage: bench_sim [-n RUNS] [-c EMBEDDED_CASE] [-nocv] [-v] [-servo] [-substeps] [-sens RUNS]\n");
       return 2;
     }
   }
@@ -244,6 +316,18 @@ int main(int argc, char **argv) {
     rc = bench_run(&m, threads, runs, &t_run, &c_run, &err);
     if (rc) return die("sim_run", rc, &err);
     line("sim_run (full S piece)", threads, t_run, c_run, steps);
+    double t_prep = 0, c_prep = 0, c_make = 0;
+    rc = bench_prepared(&m, threads, runs, &t_prep, &c_prep, &c_make, &err);
+    if (rc) return die("sim_run_prepared", rc, &err);
+    line("sim_run_prepared (X kv -10 %)", threads, t_prep, c_prep, steps);
+    printf("%-32s threads %d  cpu %9.2f ms\n", "sim_prepare", threads, c_make * 1e3);
+    if (sens_runs > 0) {
+      double t_sens = 0, c_sens = 0;
+      rc = bench_sens(&m, threads, sens_runs, &t_sens, &c_sens, &err);
+      if (rc) return die("sim_sensitivity", rc, &err);
+      printf("%-32s threads %d  wall %9.2f ms  cpu %9.2f ms  (median of %d)\n", "sensitivity table (26 runs)",
+             threads, t_sens * 1e3, c_sens * 1e3, sens_runs);
+    }
     line(substeps ? "servo, fast, sub-steps only" : "servo, fast integrator", threads, t_servo, c_servo, steps);
   }
   if (servo_only) return 0;

@@ -22,15 +22,16 @@
 typedef struct cutter {
   double radius, flute;
   sim_vec3 offset;
+  sim_kin_cache kin;  /* the machine's per-call FK constants, computed once per evaluation */
 } cutter;
 
 typedef struct pose {
   sim_vec3 tip, axis;
 } pose;
 
-static pose pose_at(const sim_machine *m, const cutter *c, const double *q) {
+static pose pose_at(const cutter *c, const double *q) {
   pose p;
-  sim_fk(&m->kin, q, &p.tip, &p.axis);
+  sim_fk_cached(&c->kin, q, &p.tip, &p.axis);
   p.tip = sim_v3_add(p.tip, c->offset);
   return p;
 }
@@ -70,23 +71,23 @@ static double entry(const cutter *c, const pose *p, sim_vec3 x, sim_vec3 n) {
 }
 
 /* Entry at time i + f (0 <= f <= 1) of the samples, axes linear in between. */
-static double entry_at(const sim_machine *m, const cutter *c, const sim_traj *act, int i, double f, sim_vec3 x,
+static double entry_at(const cutter *c, const sim_traj *act, int i, double f, sim_vec3 x,
                        sim_vec3 n) {
   double q[SIM_NAXES];
   const double *q0 = act->q + (size_t)i * SIM_NAXES;
   const double *q1 = (i + 1 < act->n) ? q0 + SIM_NAXES : q0;
   for (int k = 0; k < SIM_NAXES; k++) q[k] = q0[k] + f * (q1[k] - q0[k]);
-  pose p = pose_at(m, c, q);
+  pose p = pose_at(c, q);
   return entry(c, &p, x, n);
 }
 
 /* Minimum of the entry over continuous time in [ia, ib] (sample indices) by
  * golden section; the cut between samples is the envelope of the cutter. */
-static double refine(const sim_machine *m, const cutter *c, const sim_traj *act, int ia, int ib, sim_vec3 x,
+static double refine(const cutter *c, const sim_traj *act, int ia, int ib, sim_vec3 x,
                      sim_vec3 n, double best) {
   const double g = 0.5 * (sqrt(5.0) - 1);
   double a = ia, b = ib;
-#define EVAL(t) entry_at(m, c, act, (int)fmin(floor(t), act->n - 1), (t)-fmin(floor(t), act->n - 1), x, n)
+#define EVAL(t) entry_at(c, act, (int)fmin(floor(t), act->n - 1), (t)-fmin(floor(t), act->n - 1), x, n)
   double t1 = b - g * (b - a), t2 = a + g * (b - a);
   double f1 = EVAL(t1), f2 = EVAL(t2);
   for (int k = 0; k < REFINE_STEPS; k++) {
@@ -127,7 +128,7 @@ static int check_traj(const sim_traj *act, dyn_err *err) {
 }
 
 /* The deviation at one measuring point; poses[] are the samples' poses. */
-static int point_dev(const sim_machine *m, const cutter *c, const sim_path *path, const sim_traj *act,
+static int point_dev(const cutter *c, const sim_path *path, const sim_traj *act,
                      const pose *poses, const sim_mpoint *pt, double *dev, dyn_err *err) {
   int n = act->n;
   int ic = first_at_or_after(act, sim_path_param_of(path, pt->u));
@@ -148,19 +149,19 @@ static int point_dev(const sim_machine *m, const cutter *c, const sim_path *path
                        "reached by the cutter",
                        pt->index, pt->surface + 1, pt->u, pt->v, pt->p.x * 1e3, pt->p.y * 1e3, pt->p.z * 1e3);
   int ia = ibest > 0 ? ibest - 1 : 0, ib = ibest < n - 1 ? ibest + 1 : n - 1;
-  *dev = refine(m, c, act, ia, ib, pt->p, pt->n, best);
+  *dev = refine(c, act, ia, ib, pt->p, pt->n, best);
   return DYN_OK;
 }
 
-static int surface_eval(const sim_machine *m, const sim_piece *pc, const sim_path *path, const sim_traj *act,
+static int surface_eval(const sim_piece *pc, const sim_path *path, const sim_traj *act,
                         const cutter *c, double *dev, dyn_err *err) {
   int surface = path->surface;
   pose *poses = malloc((size_t)act->n * sizeof *poses);
   if (!poses) return dyn_err_set(err, DYN_ENOMEM, "contour: out of memory for %d poses", act->n);
-  for (int i = 0; i < act->n; i++) poses[i] = pose_at(m, c, act->q + (size_t)i * SIM_NAXES);
+  for (int i = 0; i < act->n; i++) poses[i] = pose_at(c, act->q + (size_t)i * SIM_NAXES);
   int rc = DYN_OK;
   for (int j = 0; j < pc->npts && rc == DYN_OK; j++)
-    if (pc->pts[j].surface == surface) rc = point_dev(m, c, path, act, poses, &pc->pts[j], &dev[j], err);
+    if (pc->pts[j].surface == surface) rc = point_dev(c, path, act, poses, &pc->pts[j], &dev[j], err);
   free(poses);
   return rc;
 }
@@ -193,7 +194,7 @@ static double radius_at(const polar *tr, int n, double theta, int *count) {
   return cnt ? sum / cnt : 0;
 }
 
-static int circle_eval(const sim_machine *m, const sim_piece *pc, const sim_path *path, const sim_traj *act,
+static int circle_eval(const sim_piece *pc, const sim_path *path, const sim_traj *act,
                        const cutter *c, double *dev, dyn_err *err) {
   double su0, su1;
   if (sim_toolpath_circle_steady(path, &su0, &su1))
@@ -209,7 +210,7 @@ static int circle_eval(const sim_machine *m, const sim_piece *pc, const sim_path
   if (!tr) return dyn_err_set(err, DYN_ENOMEM, "contour: out of memory for %d circle samples", n);
   sim_vec3 e1 = sim_v3_unit(pc->e1), e2 = sim_v3_unit(pc->e2);
   for (int k = 0; k < n; k++) {
-    pose p = pose_at(m, c, act->q + (size_t)(i0 + k) * SIM_NAXES);
+    pose p = pose_at(c, act->q + (size_t)(i0 + k) * SIM_NAXES);
     sim_vec3 w = sim_v3_sub(p.tip, pc->centre);
     double x = sim_v3_dot(w, e1), y = sim_v3_dot(w, e2), phi = atan2(y, x);
     if (k > 0) phi += 2 * M_PI * round((tr[k - 1].phi - phi) / (2 * M_PI));
@@ -238,18 +239,22 @@ int sim_contour_eval(const sim_machine *m, const sim_piece *pc, const sim_path *
   if (!m || !pc || !path || !dev) return dyn_err_set(err, DYN_EINVAL, "contour: missing machine, piece, path or output");
   int rc = check_traj(act, err);
   if (rc) return rc;
-  cutter c = {0.5 * m->proc.cutter_diameter, m->proc.flute_length, sim_v3(0, 0, 0)};
+  cutter c;
+  c.radius = 0.5 * m->proc.cutter_diameter;
+  c.flute = m->proc.flute_length;
+  c.offset = sim_v3(0, 0, 0);
+  sim_kin_prepare(&m->kin, &c.kin);
   if (opt) {
     c.radius += opt->radius_offset;
     c.offset = opt->tool_offset;
   }
   if (!(c.radius > 0))
     return dyn_err_set(err, DYN_ERANGE, "contour: cutter radius %.6g mm (with offset) is not positive", c.radius * 1e3);
-  if (path->surface < 0) return circle_eval(m, pc, path, act, &c, dev, err);
+  if (path->surface < 0) return circle_eval(pc, path, act, &c, dev, err);
   if (path->surface >= pc->nsurf)
     return dyn_err_set(err, DYN_EINVAL, "contour: path surface %d is not a surface of the piece (1 .. %d)",
                        path->surface + 1, pc->nsurf);
-  return surface_eval(m, pc, path, act, &c, dev, err);
+  return surface_eval(pc, path, act, &c, dev, err);
 }
 
 void sim_zone_stats(const sim_piece *pc, const double *dev, sim_zone_stat *zs, double *mean_abs, double *max_abs) {

@@ -91,7 +91,9 @@ typedef struct job {
   double base, changed;
 } job;
 
-static void run_job(const sim_machine *m, const sim_sens_opts *o, int k, job *j, int npts) {
+/* Run k (0: nominal, else row k - 1) on the prepared piece and tool path:
+ * the rows change only axis parameters, so the geometry always matches. */
+static void run_job(sim_prepared *prep, const sim_machine *m, const sim_sens_opts *o, int k, job *j, int npts) {
   sim_machine mm = *m;
   dyn_err_clear(&j->err);
   j->rc = k ? sim_sens_apply(m, o, (k - 1) / SIM_SENS_NMODES, (k - 1) % SIM_SENS_NMODES, &mm, &j->err) : 0;
@@ -99,11 +101,9 @@ static void run_job(const sim_machine *m, const sim_sens_opts *o, int k, job *j,
     j->base = mode_value(m, (k - 1) / SIM_SENS_NMODES, (k - 1) % SIM_SENS_NMODES);
     j->changed = mode_value(&mm, (k - 1) / SIM_SENS_NMODES, (k - 1) % SIM_SENS_NMODES);
   }
-  sim_run_opts ro;
-  sim_run_opts_init(&ro);
-  ro.piece = o->piece;
   sim_result r;
-  if (!j->rc) j->rc = sim_run(&mm, &ro, &r, &j->err);
+  memset(&r, 0, sizeof r);
+  if (!j->rc) j->rc = sim_run_prepared(prep, &mm, &r, &j->err);
   if (!j->rc && r.piece.npts != npts)
     j->rc = dyn_err_set(&j->err, DYN_EINTERNAL, "sensitivity: %d points, expected %d", r.piece.npts, npts);
   if (!j->rc) memcpy(j->dev, r.dev, (size_t)npts * sizeof *j->dev);
@@ -112,15 +112,23 @@ static void run_job(const sim_machine *m, const sim_sens_opts *o, int k, job *j,
 
 static int run_all(const sim_machine *m, const sim_sens_opts *o, job *jobs, int npts, dyn_err *err) {
   int done = 0, njobs = SIM_SENS_NROWS + 1;
+  sim_run_opts ro;
+  sim_run_opts_init(&ro);
+  ro.piece = o->piece;
+  sim_prepared *prep = sim_prepare(m, &ro, err);
+  if (!prep) return dyn_err_prefix(err, "sensitivity: nominal machine");
+  /* plans (11 distinct: nominal, accel and jerk rows) are filled on demand,
+   * each by the first thread that needs it */
 #pragma omp parallel for schedule(dynamic, 1) num_threads(o->threads > 0 ? o->threads : omp_get_max_threads())
   for (int k = 0; k < njobs; k++) {
-    run_job(m, o, k, &jobs[k], npts);
+    run_job(prep, m, o, k, &jobs[k], npts);
 #pragma omp critical(sim_sens_progress)
     {
       done++;
       if (o->progress) o->progress(o->progress_ctx, done, njobs);
     }
   }
+  sim_prepared_free(&prep);
   for (int k = 0; k < njobs; k++) {
     if (!jobs[k].rc) continue;
     *err = jobs[k].err;

@@ -1,7 +1,9 @@
-/* The forward-model pipeline (method.md sec. 3, the paper's Fig. 8). */
+/* The forward-model pipeline (method.md sec. 3, the paper's Fig. 8), and
+ * prepared simulations that reuse the piece, tool path and plans. */
 #include "sim/simulate.h"
 
 #include <math.h>
+#include <omp.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -28,19 +30,279 @@ void sim_result_free(sim_result *r) {
   memset(r, 0, sizeof *r);
 }
 
-/* Plans one pass and runs it through the servo model (or ideal axes). */
-static int run_pass(const sim_machine *m, const sim_run_opts *o, const sim_path *path, sim_traj *set,
-                    sim_traj *act, dyn_err *err) {
-  sim_traj cmd;
-  int rc = sim_feed_plan(m, path, m->proc.feed, m->ctl.ipo_cycle, &cmd, err);
-  if (rc) return rc;
-  if (o->ideal) {
-    rc = sim_fine_interp(&cmd, m->ctl.posctrl_cycle, set, err);
-    if (!rc) rc = sim_traj_copy(act, set, err);
-  } else {
-    rc = sim_servo_follow(m, &cmd, NULL, set, act, err);
+/* ---- the prepared object ----------------------------------------------------- */
+
+/* Everything the planned commands depend on besides the geometry. */
+#define LIMS_PER_AXIS 5
+typedef struct plan_key {
+  double lim[SIM_NAXES][LIMS_PER_AXIS]; /* travel_min, travel_max, vmax, amax, jmax */
+  double kv[3];                         /* circle only (its ramp): kv of X, Y, Z; else 0 */
+  double feed, ipo_cycle, posctrl_cycle;
+} plan_key;
+
+/* One plan: commands of every pass, the ideal-axes deviation, its errors. */
+typedef struct plan {
+  plan_key key;
+  int ready;            /* 1 once filled (rc says how) */
+  int rc;
+  dyn_err err;
+  int npass;
+  sim_traj cmd[SIM_MAX_SURF];
+  sim_toolpath tp;      /* circle: this plan's path (it depends on the limits); else unused */
+  double *geom;         /* npts, the deviation with ideal axes */
+  double cut_time;
+  omp_lock_t busy;      /* held by the thread that fills it */
+} plan;
+
+struct sim_prepared {
+  sim_run_opts opts;
+  sim_machine geo;      /* the machine it was prepared from (its geometry fields are the key) */
+  sim_piece piece;
+  sim_toolpath tp;      /* S piece, cone (circle: per plan) */
+  omp_lock_t lock;      /* guards nplans and the plans[] slots */
+  int nplans;
+  plan *plans[SIM_PREPARED_MAX_PLANS];
+};
+
+static int bits_equal(double a, double b) { return memcmp(&a, &b, sizeof a) == 0; }
+
+static int vec_equal(sim_vec3 a, sim_vec3 b) { return bits_equal(a.x, b.x) && bits_equal(a.y, b.y) && bits_equal(a.z, b.z); }
+
+static int kin_equal(const sim_kinematics *a, const sim_kinematics *b) {
+  return bits_equal(a->tool_length, b->tool_length) && vec_equal(a->a_offset, b->a_offset) &&
+         vec_equal(a->b_offset, b->b_offset) && vec_equal(a->wp_origin, b->wp_origin) &&
+         vec_equal(a->wp_rot, b->wp_rot) && bits_equal(a->a_tilt_y, b->a_tilt_y) &&
+         bits_equal(a->a_tilt_z, b->a_tilt_z) && bits_equal(a->b_tilt_x, b->b_tilt_x) &&
+         bits_equal(a->b_tilt_z, b->b_tilt_z);
+}
+
+/* Which geometry group of m differs from the prepared machine g (NULL: none). */
+static const char *geometry_diff(const sim_machine *g, const sim_machine *m) {
+  if (strcmp(g->source, m->source)) return "case source";
+  if (!kin_equal(&g->kin, &m->kin)) return "kinematics";
+  if (!bits_equal(g->proc.cutter_diameter, m->proc.cutter_diameter) ||
+      !bits_equal(g->proc.flute_length, m->proc.flute_length))
+    return "process cutter_diameter / flute_length";
+  if (strcmp(g->spiece.curves, m->spiece.curves) || g->spiece.points_per_surface != m->spiece.points_per_surface)
+    return "spiece";
+  const sim_cone_cfg *a = &g->cone, *b = &m->cone;
+  if (!bits_equal(a->bottom_diameter, b->bottom_diameter) || !bits_equal(a->half_angle, b->half_angle) ||
+      !bits_equal(a->height, b->height) || !bits_equal(a->base_tilt, b->base_tilt) || a->points != b->points)
+    return "cone";
+  const sim_circle_cfg *c = &g->circle, *d = &m->circle;
+  if (!bits_equal(c->radius, d->radius) || c->plane != d->plane || c->direction != d->direction ||
+      !bits_equal(c->revolutions, d->revolutions) || c->points != d->points)
+    return "circle";
+  return NULL;
+}
+
+static void make_key(const sim_prepared *p, const sim_machine *m, plan_key *k) {
+  memset(k, 0, sizeof *k);
+  for (int ax = 0; ax < SIM_NAXES; ax++) {
+    const sim_axis *a = &m->axis[ax];
+    double v[LIMS_PER_AXIS] = {a->travel_min, a->travel_max, a->vmax, a->amax, a->jmax};
+    memcpy(k->lim[ax], v, sizeof v);
   }
-  sim_traj_free(&cmd);
+  if (p->piece.kind == SIM_PIECE_CIRCLE)
+    for (int ax = SIM_X; ax <= SIM_Z; ax++) k->kv[ax] = m->axis[ax].kv;
+  k->feed = m->proc.feed;
+  k->ipo_cycle = m->ctl.ipo_cycle;
+  k->posctrl_cycle = m->ctl.posctrl_cycle;
+}
+
+/* plan_key holds only doubles (no padding): bitwise comparison. */
+static int key_equal(const plan_key *a, const plan_key *b) { return memcmp(a, b, sizeof *a) == 0; }
+
+static void plan_free(plan *e) {
+  if (!e) return;
+  for (int i = 0; i < SIM_MAX_SURF; i++) sim_traj_free(&e->cmd[i]);
+  sim_toolpath_free(&e->tp);
+  free(e->geom);
+}
+
+/* Plans every pass for m and cuts it with ideal axes (the setpoints: the
+ * commands fine-interpolated exactly as the servo model does). */
+static int plan_fill(const sim_prepared *p, const sim_machine *m, plan *e, dyn_err *err) {
+  const sim_toolpath *tp = &p->tp;
+  int rc = DYN_OK;
+  if (p->piece.kind == SIM_PIECE_CIRCLE) {
+    rc = sim_toolpath_build(m, &p->piece, &e->tp, err);
+    if (rc) return rc;
+    tp = &e->tp;
+  }
+  e->geom = calloc((size_t)p->piece.npts + 1, sizeof *e->geom);
+  if (!e->geom) return dyn_err_set(err, DYN_ENOMEM, "simulation: out of memory");
+  for (int i = 0; i < tp->npass; i++) {
+    const sim_path *path = &tp->pass[i];
+    sim_traj set = {0};
+    rc = sim_feed_plan(m, path, m->proc.feed, m->ctl.ipo_cycle, &e->cmd[i], err);
+    if (!rc) rc = sim_fine_interp(&e->cmd[i], m->ctl.posctrl_cycle, &set, err);
+    if (!rc) rc = sim_contour_eval(m, &p->piece, path, &set, NULL, e->geom, err);
+    if (!rc) e->cut_time += (set.n - 1) * set.dt;
+    sim_traj_free(&set);
+    if (rc) return dyn_err_prefix(err, "pass %d", i + 1);
+    e->npass = i + 1;
+  }
+  return DYN_OK;
+}
+
+/* The plan for m: cached, being filled by another thread (wait), or filled
+ * here. *own = 1 when the cache was full and the caller must free it. */
+static plan *plan_get(sim_prepared *p, const sim_machine *m, int *own, dyn_err *err) {
+  plan_key key;
+  make_key(p, m, &key);
+  *own = 0;
+  plan *e = NULL;
+  int fill = 0;
+  omp_set_lock(&p->lock);
+  for (int i = 0; i < p->nplans && !e; i++)
+    if (key_equal(&p->plans[i]->key, &key)) e = p->plans[i];
+  if (!e) {
+    e = calloc(1, sizeof *e);
+    if (e) {
+      e->key = key;
+      omp_init_lock(&e->busy);
+      fill = 1;
+      if (p->nplans < SIM_PREPARED_MAX_PLANS) {
+        omp_set_lock(&e->busy);  /* before anyone else can find it */
+        p->plans[p->nplans++] = e;
+      } else {
+        *own = 1;
+      }
+    }
+  }
+  omp_unset_lock(&p->lock);
+  if (!e) {
+    dyn_err_set(err, DYN_ENOMEM, "simulation: out of memory for a plan");
+    return NULL;
+  }
+  if (fill) {
+    dyn_err_clear(&e->err);
+    e->rc = plan_fill(p, m, e, &e->err);
+    e->ready = 1;
+    if (!*own) omp_unset_lock(&e->busy);
+  } else {
+    omp_set_lock(&e->busy);  /* returns once the filling thread is done */
+    omp_unset_lock(&e->busy);
+  }
+  if (e->rc && err) *err = e->err;
+  return e;
+}
+
+static void plan_release(plan *e, int own) {
+  if (!own || !e) return;
+  omp_destroy_lock(&e->busy);
+  plan_free(e);
+  free(e);
+}
+
+/* sim_run_opts.plan: the caller's points replace the default plan as they
+ * are (no projection, so a point on a zone boundary keeps its zone). */
+static int install_plan(sim_piece *pc, const sim_mpoint *pts, int n, dyn_err *err) {
+  if (pc->kind == SIM_PIECE_CIRCLE || n <= 0)
+    return dyn_err_set(err, DYN_EINVAL, "simulation: a measuring plan of %d points for piece kind %d (allowed: "
+                       "S piece or cone, at least 1 point)", n, pc->kind);
+  for (int i = 0; i < n; i++) {
+    const sim_mpoint *q = &pts[i];
+    if (q->surface < 0 || q->surface >= pc->nsurf || q->zone < 0 || q->zone >= pc->nzones ||
+        (i > 0 && q->surface < pts[i - 1].surface))
+      return dyn_err_set(err, DYN_EINVAL, "simulation: plan point %d: surface %d, zone %d (allowed surface 0..%d "
+                         "in non-decreasing order, zone 0..%d)", i + 1, q->surface, q->zone, pc->nsurf - 1,
+                         pc->nzones - 1);
+  }
+  sim_mpoint *cp = malloc((size_t)n * sizeof *cp);
+  if (!cp) return dyn_err_set(err, DYN_ENOMEM, "simulation: out of memory for a plan of %d points", n);
+  memcpy(cp, pts, (size_t)n * sizeof *cp);
+  free(pc->pts);
+  pc->pts = cp;
+  pc->npts = n;
+  return DYN_OK;
+}
+
+static int prepare(const sim_machine *m, const sim_run_opts *o, sim_prepared **out, dyn_err *err) {
+  *out = NULL;
+  if (!m) return dyn_err_set(err, DYN_EINVAL, "simulation: no machine");
+  sim_prepared *p = calloc(1, sizeof *p);
+  if (!p) return dyn_err_set(err, DYN_ENOMEM, "simulation: out of memory");
+  if (o) p->opts = *o;
+  else sim_run_opts_init(&p->opts);
+  p->geo = *m;
+  omp_init_lock(&p->lock);
+  int rc = sim_piece_build(m, p->opts.piece, &p->piece, err);
+  if (!rc && p->opts.plan) rc = install_plan(&p->piece, p->opts.plan, p->opts.plan_npts, err);
+  p->opts.plan = NULL; /* installed (or refused): the caller's array is not kept */
+  if (!rc && p->piece.kind != SIM_PIECE_CIRCLE) rc = sim_toolpath_build(m, &p->piece, &p->tp, err);
+  if (rc) sim_prepared_free(&p);
+  *out = p;
+  return rc;
+}
+
+sim_prepared *sim_prepare(const sim_machine *m, const sim_run_opts *o, dyn_err *err) {
+  sim_prepared *p;
+  prepare(m, o, &p, err);
+  return p;
+}
+
+void sim_prepared_free(sim_prepared **pp) {
+  if (!pp || !*pp) return;
+  sim_prepared *p = *pp;
+  for (int i = 0; i < p->nplans; i++) {
+    omp_destroy_lock(&p->plans[i]->busy);
+    plan_free(p->plans[i]);
+    free(p->plans[i]);
+  }
+  omp_destroy_lock(&p->lock);
+  sim_toolpath_free(&p->tp);
+  sim_piece_free(&p->piece);
+  free(p);
+  *pp = NULL;
+}
+
+const sim_piece *sim_prepared_piece(const sim_prepared *p) { return p ? &p->piece : NULL; }
+
+static int check_machine(const sim_prepared *p, const sim_machine *m, dyn_err *err) {
+  if (!p || !m) return dyn_err_set(err, DYN_EINVAL, "simulation: missing prepared object or machine");
+  const char *diff = geometry_diff(&p->geo, m);
+  if (diff)
+    return dyn_err_set(err, DYN_EINVAL,
+                       "simulation: the machine's %s differs from the one the piece and tool path were prepared "
+                       "for (prepare again)",
+                       diff);
+  return DYN_OK;
+}
+
+int sim_prepared_plan(sim_prepared *p, const sim_machine *m, dyn_err *err) {
+  int rc = check_machine(p, m, err);
+  if (rc) return rc;
+  int own;
+  plan *e = plan_get(p, m, &own, err);
+  if (!e) return DYN_ENOMEM;
+  rc = e->rc;
+  plan_release(e, own);
+  return rc;
+}
+
+/* ---- one run ------------------------------------------------------------------ */
+
+static int piece_copy(sim_piece *dst, const sim_piece *src, dyn_err *err) {
+  *dst = *src;
+  dst->pts = NULL;
+  for (int k = 0; k < SIM_MAX_SURF; k++) {
+    memset(&dst->surf[k].bottom.bs, 0, sizeof dst->surf[k].bottom.bs);
+    memset(&dst->surf[k].top.bs, 0, sizeof dst->surf[k].top.bs);
+  }
+  int rc = DYN_OK;
+  for (int k = 0; k < SIM_MAX_SURF && !rc; k++) {
+    if (src->surf[k].bottom.kind == SIM_CURVE_BSPLINE && src->surf[k].bottom.bs.ncp > 0)
+      rc = sim_bspline_copy(&dst->surf[k].bottom.bs, &src->surf[k].bottom.bs, err);
+    if (!rc && src->surf[k].top.kind == SIM_CURVE_BSPLINE && src->surf[k].top.bs.ncp > 0)
+      rc = sim_bspline_copy(&dst->surf[k].top.bs, &src->surf[k].top.bs, err);
+  }
+  if (!rc && src->npts > 0) {
+    dst->pts = malloc((size_t)src->npts * sizeof *dst->pts);
+    if (!dst->pts) rc = dyn_err_set(err, DYN_ENOMEM, "simulation: out of memory");
+    else memcpy(dst->pts, src->pts, (size_t)src->npts * sizeof *dst->pts);
+  }
   return rc;
 }
 
@@ -51,27 +313,31 @@ static int alloc_result(sim_result *r, dyn_err *err) {
   return DYN_OK;
 }
 
-/* Cuts every pass: the deviation with ideal axes (the setpoints themselves)
- * and with the actual motion. */
-static int cut_passes(const sim_machine *m, const sim_run_opts *o, const sim_toolpath *tp, sim_result *r,
-                      dyn_err *err) {
-  for (int p = 0; p < tp->npass; p++) {
+/* Runs every planned pass through the servo model (or ideal axes) and cuts
+ * it with the actual motion. */
+static int cut_passes(const sim_prepared *p, const sim_machine *m, const plan *e, sim_result *r, dyn_err *err) {
+  const sim_toolpath *tp = p->piece.kind == SIM_PIECE_CIRCLE ? &e->tp : &p->tp;
+  const sim_run_opts *o = &p->opts;
+  for (int i = 0; i < e->npass; i++) {
     sim_traj set = {0}, act = {0};
-    const sim_path *path = &tp->pass[p];
-    int rc = run_pass(m, o, path, &set, &act, err);
-    if (!rc) rc = sim_contour_eval(m, &r->piece, path, &set, NULL, r->geom, err);
-    if (!rc) rc = sim_contour_eval(m, &r->piece, path, &act, NULL, r->dev, err);
-    if (!rc) r->cut_time += (set.n - 1) * set.dt;
+    int rc;
+    if (o->ideal) {
+      rc = sim_fine_interp(&e->cmd[i], m->ctl.posctrl_cycle, &set, err);
+      if (!rc) rc = sim_traj_copy(&act, &set, err);
+    } else {
+      rc = sim_servo_follow(m, &e->cmd[i], NULL, o->keep_motion ? &set : NULL, &act, err);
+    }
+    if (!rc) rc = sim_contour_eval(m, &r->piece, &tp->pass[i], &act, NULL, r->dev, err);
     if (!rc && o->keep_motion) {
-      r->setpoint[p] = set;
-      r->actual[p] = act;
+      r->setpoint[i] = set;
+      r->actual[i] = act;
     } else {
       sim_traj_free(&set);
       sim_traj_free(&act);
     }
-    if (rc) return dyn_err_prefix(err, "pass %d", p + 1);
+    if (rc) return dyn_err_prefix(err, "pass %d", i + 1);
   }
-  r->npass = tp->npass;
+  r->npass = e->npass;
   return DYN_OK;
 }
 
@@ -82,26 +348,39 @@ static void add_noise(const sim_run_opts *o, sim_result *r) {
   for (int i = 0; i < r->piece.npts; i++) r->dev[i] += o->noise * sim_noise_gauss(&gen);
 }
 
-int sim_run(const sim_machine *m, const sim_run_opts *o, sim_result *r, dyn_err *err) {
-  sim_run_opts def;
-  if (!o) {
-    sim_run_opts_init(&def);
-    o = &def;
-  }
+int sim_run_prepared(sim_prepared *p, const sim_machine *m, sim_result *r, dyn_err *err) {
+  if (!r) return dyn_err_set(err, DYN_EINVAL, "simulation: no result");
   memset(r, 0, sizeof *r);
+  int rc = check_machine(p, m, err);
+  if (rc) return rc;
   r->feed = m->proc.feed;
-  int rc = sim_piece_build(m, o->piece, &r->piece, err);
+  rc = piece_copy(&r->piece, &p->piece, err);
+  if (!rc) rc = alloc_result(r, err);
   if (rc) return rc;
-  rc = alloc_result(r, err);
+  int own;
+  plan *e = plan_get(p, m, &own, err);
+  if (!e) return DYN_ENOMEM;
+  rc = e->rc;
+  if (!rc) {
+    memcpy(r->geom, e->geom, (size_t)r->piece.npts * sizeof *r->geom);
+    r->cut_time = e->cut_time;
+    rc = cut_passes(p, m, e, r, err);
+  }
+  plan_release(e, own);
   if (rc) return rc;
-  sim_toolpath tp;
-  rc = sim_toolpath_build(m, &r->piece, &tp, err);
-  if (rc) return rc;
-  rc = cut_passes(m, o, &tp, r, err);
-  sim_toolpath_free(&tp);
-  if (rc) return rc;
-  add_noise(o, r);
+  add_noise(&p->opts, r);
   sim_zone_stats(&r->piece, r->dev, r->zone, &r->mean_abs, &r->max_abs);
   sim_zone_stats(&r->piece, r->geom, r->geom_zone, &r->geom_mean_abs, &r->geom_max_abs);
   return DYN_OK;
+}
+
+int sim_run(const sim_machine *m, const sim_run_opts *o, sim_result *r, dyn_err *err) {
+  if (!r) return dyn_err_set(err, DYN_EINVAL, "simulation: no result");
+  memset(r, 0, sizeof *r);
+  sim_prepared *p;
+  int rc = prepare(m, o, &p, err);
+  if (rc) return rc;
+  rc = sim_run_prepared(p, m, r, err);
+  sim_prepared_free(&p);
+  return rc;
 }

@@ -40,22 +40,6 @@ typedef struct ruling {
   double radius;
 } ruling;
 
-/* Gap between the cutter (axis through q0, q1) and the tangent plane of the
- * surface at each ruling point, positive = the cutter stays off the surface:
- * (axis point beside s_k - s_k).n_k minus the half-width of the cylinder
- * across the plane, R sqrt(1 - (a.n_k)^2). Distances to the ruling points
- * alone would not do: any axis parallel to the ruling at distance R makes
- * them zero, while the cylinder then crosses the twisted surface. */
-static void ruling_residuals(const ruling *r, sim_vec3 q0, sim_vec3 q1, double *res) {
-  sim_vec3 a = sim_v3_unit(sim_v3_sub(q1, q0));
-  for (int k = 0; k < FIT_POINTS; k++) {
-    sim_vec3 w = sim_v3_sub(r->s[k], q0);
-    sim_vec3 c = sim_v3_axpy(sim_v3_dot(w, a), a, q0);
-    double an = sim_v3_dot(a, r->n[k]);
-    res[k] = sim_v3_dot(sim_v3_sub(c, r->s[k]), r->n[k]) - r->radius * sqrt(1 - an * an);
-  }
-}
-
 /* Fitted parameters: the bottom axis point moves along e[0] (towards the
  * surface) by x[0], the top one across the start axis by x[1] e[0] + x[2] e[1].
  * A tangential shift of the bottom point is left out on purpose: with a
@@ -66,6 +50,45 @@ static void ruling_residuals(const ruling *r, sim_vec3 q0, sim_vec3 q1, double *
 static void axis_points(const sim_vec3 p[2], const sim_vec3 e[2], const double x[NPAR], sim_vec3 *q0, sim_vec3 *q1) {
   *q0 = sim_v3_axpy(x[0], e[0], p[0]);
   *q1 = sim_v3_axpy(x[2], e[1], sim_v3_axpy(x[1], e[0], p[1]));
+}
+
+/* Gap between the cutter (axis through q0, q1) and the tangent plane of the
+ * surface at each ruling point, positive = the cutter stays off the surface:
+ * (axis point beside s_k - s_k).n_k minus the half-width of the cylinder
+ * across the plane, R sqrt(1 - (a.n_k)^2). Distances to the ruling points
+ * alone would not do: any axis parallel to the ruling at distance R makes
+ * them zero, while the cylinder then crosses the twisted surface.
+ * With jac != NULL also d res_k / d x_j in closed form (q0, q1 from
+ * axis_points with the directions e): one pass instead of the 2 NPAR + 1
+ * residual evaluations of central differences. Returns -1 when the axis is
+ * degenerate (q0 = q1 or along a normal), else 0. */
+static int ruling_residuals(const ruling *r, sim_vec3 q0, sim_vec3 q1, const sim_vec3 e[2], double *res,
+                            double (*jac)[NPAR]) {
+  sim_vec3 d = sim_v3_sub(q1, q0);
+  double len = sim_v3_norm(d);
+  if (!(len > 0)) return -1;
+  sim_vec3 a = sim_v3_unit(d);
+  /* dq0/dx = (e0, 0, 0), d(q1 - q0)/dx = (-e0, e0, e1), da = (I - a a^T) d(q1 - q0) / len */
+  sim_vec3 dd[NPAR] = {sim_v3_scale(e[0], -1.0), e[0], e[1]};
+  sim_vec3 da[NPAR];
+  for (int j = 0; j < NPAR; j++) da[j] = sim_v3_scale(sim_v3_axpy(-sim_v3_dot(a, dd[j]), a, dd[j]), 1.0 / len);
+  for (int k = 0; k < FIT_POINTS; k++) {
+    sim_vec3 w = sim_v3_sub(r->s[k], q0);
+    double wa = sim_v3_dot(w, a);
+    sim_vec3 c = sim_v3_axpy(wa, a, q0);
+    double an = sim_v3_dot(a, r->n[k]), root = sqrt(1 - an * an);
+    res[k] = sim_v3_dot(sim_v3_sub(c, r->s[k]), r->n[k]) - r->radius * root;
+    if (!jac) continue;
+    if (!(root > 0)) return -1;
+    /* res = (q0 - s).n + (w.a)(a.n) - R root: d res = dq0.n + d(w.a) an + (w.a + R an / root) d(a.n) */
+    double g = wa + r->radius * an / root;
+    for (int j = 0; j < NPAR; j++) {
+      double dq0n = j == 0 ? sim_v3_dot(e[0], r->n[k]) : 0.0, dq0a = j == 0 ? sim_v3_dot(e[0], a) : 0.0;
+      double dwa = -dq0a + sim_v3_dot(w, da[j]);
+      jac[k][j] = dq0n + dwa * an + g * sim_v3_dot(da[j], r->n[k]);
+    }
+  }
+  return 0;
 }
 
 /* Solves the NPAR x NPAR symmetric positive definite system a x = b (Cholesky). */
@@ -99,23 +122,10 @@ static int solve_spd(double a[NPAR][NPAR], double b[NPAR], double x[NPAR]) {
 
 /* One Levenberg-Marquardt step of the least-squares axis fit. */
 static int fit_step(const ruling *r, const sim_vec3 p[2], const sim_vec3 e[2], double x[NPAR]) {
-  const double h = 1e-6 * r->radius;  /* central differences: truncation ~ h^2 / R^2 */
-  double res[FIT_POINTS], rp[FIT_POINTS], rm[FIT_POINTS], jac[FIT_POINTS][NPAR];
+  double res[FIT_POINTS], jac[FIT_POINTS][NPAR];
   sim_vec3 q0, q1;
   axis_points(p, e, x, &q0, &q1);
-  ruling_residuals(r, q0, q1, res);
-  for (int j = 0; j < NPAR; j++) {
-    double xp[NPAR], xm[NPAR];
-    memcpy(xp, x, sizeof xp);
-    memcpy(xm, x, sizeof xm);
-    xp[j] += h;
-    xm[j] -= h;
-    axis_points(p, e, xp, &q0, &q1);
-    ruling_residuals(r, q0, q1, rp);
-    axis_points(p, e, xm, &q0, &q1);
-    ruling_residuals(r, q0, q1, rm);
-    for (int k = 0; k < FIT_POINTS; k++) jac[k][j] = (rp[k] - rm[k]) / (2 * h);
-  }
+  if (ruling_residuals(r, q0, q1, e, res, jac)) return -1;
   double a[NPAR][NPAR] = {{0}}, g[NPAR] = {0}, dx[NPAR];
   for (int k = 0; k < FIT_POINTS; k++)
     for (int i = 0; i < NPAR; i++) {
@@ -129,21 +139,33 @@ static int fit_step(const ruling *r, const sim_vec3 p[2], const sim_vec3 e[2], d
   return 0;
 }
 
-/* The least-squares cutter location on the ruling of s at u, from the
- * double-point-offset start; max_dev = max |gap| (ruling_residuals) along it. */
-static int locate(const sim_surface *s, double radius, double u, sim_cl *cl, double *max_dev) {
-  ruling r;
-  sim_vec3 c1;
-  sim_surface_eval(s, u, 0.0, &r.c0, NULL, NULL);
-  sim_surface_eval(s, u, 1.0, &c1, NULL, NULL);
-  r.radius = radius;
+/* The ruling of s at u: FIT_POINTS points and unit outward normals, from
+ * one evaluation (point and tangent) of each guide curve; the same values as
+ * sim_surface_eval / sim_surface_normal at (u, v_k). *c1 = its top end. */
+static void ruling_at(const sim_surface *s, double radius, double u, ruling *r, sim_vec3 *c1) {
+  sim_vec3 p0, p1, t0, t1;
+  sim_curve_eval(&s->bottom, u, &p0, &t0, NULL);
+  sim_curve_eval(&s->top, u, &p1, &t1, NULL);
+  sim_vec3 sv = sim_v3_sub(p1, p0);
+  double side = s->side >= 0 ? 1.0 : -1.0;
+  r->radius = radius;
+  r->c0 = sim_v3_lerp(p0, p1, 0.0);
+  *c1 = sim_v3_lerp(p0, p1, 1.0);
   for (int k = 0; k < FIT_POINTS; k++) {
     double v = (double)k / (FIT_POINTS - 1);
-    r.s[k] = sim_v3_lerp(r.c0, c1, v);
-    r.n[k] = sim_surface_normal(s, u, v);
+    r->s[k] = sim_v3_lerp(r->c0, *c1, v);
+    r->n[k] = sim_v3_scale(sim_v3_unit(sim_v3_cross(sim_v3_lerp(t0, t1, v), sv)), side);
   }
+}
+
+/* The least-squares cutter location on the ruling of s at u, from the
+ * double-point-offset start; max_dev = max |gap| (ruling_residuals) along it;
+ * *c1 = the top end of the ruling. */
+static int locate(const sim_surface *s, double radius, double u, sim_cl *cl, double *max_dev, sim_vec3 *c1) {
+  ruling r;
+  ruling_at(s, radius, u, &r, c1);
   sim_vec3 n0 = r.n[0], n1 = r.n[FIT_POINTS - 1];
-  sim_vec3 p[2] = {sim_v3_axpy(radius, n0, r.c0), sim_v3_axpy(radius, n1, c1)};
+  sim_vec3 p[2] = {sim_v3_axpy(radius, n0, r.c0), sim_v3_axpy(radius, n1, *c1)};
   sim_vec3 a0 = sim_v3_unit(sim_v3_sub(p[1], p[0]));
   sim_vec3 nm = sim_v3_add(n0, n1);
   sim_vec3 e[2];
@@ -155,7 +177,7 @@ static int locate(const sim_surface *s, double radius, double u, sim_cl *cl, dou
   sim_vec3 q0, q1;
   axis_points(p, e, x, &q0, &q1);
   double res[FIT_POINTS];
-  ruling_residuals(&r, q0, q1, res);
+  if (ruling_residuals(&r, q0, q1, e, res, NULL)) return DYN_ESOLVER;
   double mx = 0;
   for (int k = 0; k < FIT_POINTS; k++) mx = fmax(mx, fabs(res[k]));
   if (!(mx < radius)) return DYN_ESOLVER;
@@ -167,15 +189,19 @@ static int locate(const sim_surface *s, double radius, double u, sim_cl *cl, dou
   return DYN_OK;
 }
 
+static int locate_error(double u, double radius, dyn_err *err) {
+  return dyn_err_set(err, DYN_ESOLVER,
+                     "tool positioning: the least-squares cutter axis at u=%.6g did not converge "
+                     "(cutter radius %.3f mm larger than a curvature radius of the surface?)",
+                     u, radius * 1e3);
+}
+
 int sim_toolpath_locate(const sim_surface *s, double radius, double u, sim_cl *cl, double *max_dev,
                         dyn_err *err) {
   if (!s || !cl || !(radius > 0))
     return dyn_err_set(err, DYN_EINVAL, "tool positioning: missing surface or non-positive cutter radius");
-  if (locate(s, radius, u, cl, max_dev))
-    return dyn_err_set(err, DYN_ESOLVER,
-                       "tool positioning: the least-squares cutter axis at u=%.6g did not converge "
-                       "(cutter radius %.3f mm larger than a curvature radius of the surface?)",
-                       u, radius * 1e3);
+  sim_vec3 c1;
+  if (locate(s, radius, u, cl, max_dev, &c1)) return locate_error(u, radius, err);
   return DYN_OK;
 }
 
@@ -276,13 +302,12 @@ static int build_surface_pass(const sim_machine *m, const sim_piece *pc, int si,
   for (int i = 0; i < TABLE_NODES && rc == DYN_OK; i++) {
     double u = (i == TABLE_NODES - 1) ? s->u1 : s->u0 + i * t->h;
     sim_cl cl;
-    rc = sim_toolpath_locate(s, radius, u, &cl, NULL, err);
-    if (rc) {
+    sim_vec3 c1;
+    if (locate(s, radius, u, &cl, NULL, &c1)) {
+      rc = locate_error(u, radius, err);
       dyn_err_prefix(err, "surface %d", si + 1);
       break;
     }
-    sim_vec3 c1;
-    sim_surface_eval(s, u, 1.0, &c1, NULL, NULL);
     double reach = sim_v3_dot(sim_v3_sub(c1, cl.tip), cl.axis);
     if (reach > m->proc.flute_length) {
       rc = dyn_err_set(err, DYN_ERANGE,

@@ -21,9 +21,15 @@ typedef struct sim_run_opts {
   int keep_motion;    /* 1: keep setpoints and actual positions of every pass (for --trace) */
   double noise;       /* m, standard deviation of measurement noise added to dev (0: none) */
   unsigned long seed; /* seed of the noise generator (reproducible) */
+  /* NULL (default): the piece's default measuring plan. Else plan_npts points
+   * installed as the plan exactly as given (every field used; surface and
+   * zone must be in range, ordered by surface), copied by sim_prepare and
+   * sim_run; S piece and cone only. */
+  const sim_mpoint *plan;
+  int plan_npts;
 } sim_run_opts;
 
-/* Defaults: S piece, servo model on, no motion kept, no noise, seed 1. */
+/* Defaults: S piece, servo model on, no motion kept, no noise, seed 1, default plan. */
 void sim_run_opts_init(sim_run_opts *o);
 
 typedef struct sim_result {
@@ -46,5 +52,61 @@ typedef struct sim_result {
  * "pass 2: IK: ..." or "pass 1: axis X: diverging ..."). */
 int sim_run(const sim_machine *m, const sim_run_opts *o, sim_result *r, dyn_err *err);
 void sim_result_free(sim_result *r);
+
+/* ---- prepared simulations: one piece, many servo parameter sets ----------
+ *
+ * A study that runs the same piece many times (sensitivity tables,
+ * identification) prepares it once: sim_prepare builds the piece and its tool
+ * path; sim_run_prepared then plans the commands (cached, see below) and runs
+ * only the servo and contour stages. Results are bit-identical to sim_run
+ * with the same machine and options (sim_run itself goes this way).
+ *
+ * What is reused, and keyed by what (every value compared bit for bit):
+ *   piece + tool path: the machine's kinematics, source, process cutter
+ *     diameter and flute length, spiece / cone / circle settings, and
+ *     opts->piece. sim_run_prepared with a machine that differs in any of
+ *     these is refused (DYN_EINVAL naming the group): prepare again; a stale
+ *     tool path is never used.
+ *   planned commands (both passes) and the ideal-axes deviation (geom): the
+ *     above plus every axis' travel_min/max, vmax, amax, jmax, process.feed,
+ *     ipo_cycle, posctrl_cycle (and, for the circle, kv of X, Y, Z, which set
+ *     its ramp). Up to SIM_PREPARED_MAX_PLANS distinct plans are kept; further
+ *     ones are computed for the run and dropped. A failed plan is kept too
+ *     (same error again).
+ *   never reused: the servo simulation and the contour error of the actual
+ *     motion (and the noise, from opts->seed).
+ *
+ * Threads: sim_run_prepared may be called from several threads at once on
+ * the same object. The piece and tool path are read-only; a missing plan is
+ * computed by the first thread that needs it while the others needing the
+ * same plan wait (OpenMP locks); plans are deterministic, so results do not
+ * depend on the order. */
+#define SIM_PREPARED_MAX_PLANS 16
+
+typedef struct sim_prepared sim_prepared;
+
+/* Builds the piece and tool path of m for options o (NULL: defaults; copied).
+ * Returns the object (free with sim_prepared_free), or NULL with err filled
+ * (piece or tool-path errors as from sim_run, or DYN_ENOMEM). */
+sim_prepared *sim_prepare(const sim_machine *m, const sim_run_opts *o, dyn_err *err);
+
+/* Plans the commands for m's limits now, if not cached yet (e.g. before a
+ * parallel region; optional: sim_run_prepared does it on demand). Returns
+ * DYN_OK, the planning error, or DYN_EINVAL as sim_run_prepared. */
+int sim_prepared_plan(sim_prepared *p, const sim_machine *m, dyn_err *err);
+
+/* sim_run(m, opts of sim_prepare, r, err) on the prepared piece and tool
+ * path. r is filled (free with sim_result_free, also after a failure; it
+ * holds its own copy of the piece). Returns DYN_OK, DYN_EINVAL for a NULL
+ * argument or a machine whose geometry differs from the prepared one (the
+ * message names what differs), or the errors of sim_run. */
+int sim_run_prepared(sim_prepared *p, const sim_machine *m, sim_result *r, dyn_err *err);
+
+/* The prepared piece (read-only; owned by p). */
+const sim_piece *sim_prepared_piece(const sim_prepared *p);
+
+/* Frees p and everything cached, sets *p = NULL. NULL-safe. Not while other
+ * threads use it. */
+void sim_prepared_free(sim_prepared **p);
 
 #endif
