@@ -73,6 +73,8 @@ int ident_forward_sim(void *ctx, const sim_machine *ctl, const sim_machine *act,
 struct ident_model {
   sim_machine nominal;
   ident_set set;
+  int common_fixed;    /* 1: common_in chosen (ident_model_fix_common) */
+  unsigned char common_in[IDENT_MAX_UNKNOWNS]; /* kv unknowns in the common-Kv prior */
   int n, m, npts;
   int zones;
   int *idx;            /* points mode: m present point indices */
@@ -309,20 +311,91 @@ int ident_model_jacobian(void *vm, const double *p, double *J) {
   return 0;
 }
 
-int ident_model_residual_prior(void *vm, const double *p, double *r) {
+/* ---- priors ---------------------------------------------------------------- */
+
+static int is_kv(const ident_unknown *u) { return u->kind == IDENT_U_SERVO && u->mode == SIM_SENS_KV; }
+
+/* The unknowns whose mean carries the common-Kv prior: the kv of two or more
+ * axes that the piece sees (ident_model_fix_common); all kv until then. */
+static int common_kv(const ident_model *mod, int *idx) {
+  int k = 0;
+  for (int j = 0; j < mod->n; j++)
+    if (is_kv(&mod->set.u[j]) && (!mod->common_fixed || mod->common_in[j])) idx[k++] = j;
+  return k >= 2 ? k : 0;
+}
+
+int ident_model_fix_common(ident_model *mod, const double *p0, dyn_err *err) {
+  int n = mod->n, m = mod->m;
+  double *J = malloc((size_t)m * n * sizeof *J);
+  if (!J) return dyn_err_set(err, DYN_ENOMEM, "identify: out of memory");
+  mod->common_fixed = 0;
+  int rc = ident_model_jacobian(mod, p0, J);
+  if (rc) {
+    *err = mod->last;
+    free(J);
+    return rc;
+  }
+  double norm[IDENT_MAX_UNKNOWNS] = {0}, mx = 0;
+  for (int j = 0; j < n; j++) {
+    if (!is_kv(&mod->set.u[j])) continue;
+    for (int i = 0; i < m; i++) norm[j] += J[(size_t)i * n + j] * J[(size_t)i * n + j];
+    norm[j] = sqrt(norm[j]);
+    mx = fmax(mx, norm[j]);
+  }
+  for (int j = 0; j < n; j++) mod->common_in[j] = is_kv(&mod->set.u[j]) && mx > 0 && norm[j] >= IDENT_COMMON_SEEN * mx;
+  mod->common_fixed = 1;
+  free(J);
+  return DYN_OK;
+}
+
+int ident_model_ncoupled(const ident_model *mod) {
+  int idx[IDENT_MAX_UNKNOWNS];
+  return common_kv(mod, idx) ? 1 : 0;
+}
+
+/* The coupled prior row: the mean relative Kv change of the identified axes
+ * over IDENT_PRIOR_KV_COMMON (docs/identify.md, "The common Kv level"). */
+static void coupled_row(const ident_model *mod, const double *p, double *r, double *jrow) {
+  int idx[IDENT_MAX_UNKNOWNS], k = common_kv(mod, idx);
+  if (!k) return;
+  double mean = 0;
+  for (int i = 0; i < k; i++) mean += p[idx[i]] / k;
+  if (r) *r = mean / IDENT_PRIOR_KV_COMMON;
+  if (jrow) {
+    memset(jrow, 0, (size_t)mod->n * sizeof *jrow);
+    for (int i = 0; i < k; i++) jrow[idx[i]] = 1.0 / (k * IDENT_PRIOR_KV_COMMON);
+  }
+}
+
+int ident_model_residual_coupled(void *vm, const double *p, double *r) {
   ident_model *mod = vm;
   int rc = ident_model_residual(vm, p, r);
+  if (!rc) coupled_row(mod, p, r + mod->m, NULL);
+  return rc;
+}
+
+int ident_model_jacobian_coupled(void *vm, const double *p, double *J) {
+  ident_model *mod = vm;
+  int rc = ident_model_jacobian(vm, p, J);
+  if (!rc) coupled_row(mod, p, NULL, J + (size_t)mod->m * mod->n);
+  return rc;
+}
+
+int ident_model_residual_prior(void *vm, const double *p, double *r) {
+  ident_model *mod = vm;
+  int rc = ident_model_residual_coupled(vm, p, r);
   if (rc) return rc;
-  for (int j = 0; j < mod->n; j++) r[mod->m + j] = p[j] / mod->set.u[j].prior;
+  double *rp = r + mod->m + ident_model_ncoupled(mod);
+  for (int j = 0; j < mod->n; j++) rp[j] = p[j] / mod->set.u[j].prior;
   return 0;
 }
 
 int ident_model_jacobian_prior(void *vm, const double *p, double *J) {
   ident_model *mod = vm;
-  int rc = ident_model_jacobian(vm, p, J);
+  int rc = ident_model_jacobian_coupled(vm, p, J);
   if (rc) return rc;
   int n = mod->n;
-  double *Jp = J + (size_t)mod->m * n;
+  double *Jp = J + (size_t)(mod->m + ident_model_ncoupled(mod)) * n;
   memset(Jp, 0, (size_t)n * n * sizeof *Jp);
   for (int j = 0; j < n; j++) Jp[(size_t)j * n + j] = 1 / mod->set.u[j].prior;
   return 0;

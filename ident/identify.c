@@ -98,7 +98,8 @@ static void solve_ceres(ident_model *mod, const ident_set *s, const ident_opts *
   lo_opts.parameter_tolerance = 1e-7;
   ident_lsq_summary sum;
   memset(&sum, 0, sizeof sum);
-  so->rc = ident_lsq_create(n, m + n, ident_model_residual_prior, ident_model_jacobian_prior, mod, &p, err);
+  int mc = m + ident_model_ncoupled(mod);
+  so->rc = ident_lsq_create(n, mc + n, ident_model_residual_prior, ident_model_jacobian_prior, mod, &p, err);
   if (!so->rc) so->rc = ident_lsq_set_bounds(p, lo, hi, err);
   if (!so->rc || so->rc == DYN_ESOLVER) {
     if (!so->rc) so->rc = ident_lsq_solve(p, &lo_opts, x, &sum, err);
@@ -117,7 +118,9 @@ static void solve_ipopt(ident_model *mod, const ident_set *s, const ident_opts *
   bounds(s, lo, hi);
   for (int j = 0; j < n; j++) sd[j] = s->u[j].prior;
   ident_map *map = NULL;
-  so->rc = ident_map_create(n, m, ident_model_residual, ident_model_jacobian, mod, x0, sd, 1e-6, lo, hi, &map, err);
+  int mc = m + ident_model_ncoupled(mod);
+  so->rc = ident_map_create(n, mc, ident_model_residual_coupled, ident_model_jacobian_coupled, mod, x0, sd, 1e-6, lo,
+                            hi, &map, err);
   if (so->rc) return;
   ident_nlp_problem pr = {.n = n, .m = 0, .x_lo = lo, .x_hi = hi, .obj = ident_map_objective, .obj_user = map};
   ident_nlp_options no;
@@ -169,7 +172,8 @@ static int covariance(ident_model *mod, const ident_set *s, const double *x, dou
   ident_lsq_cov_options_init(&co);
   co.sigma2 = 1;
   int flags[IDENT_MAX_UNKNOWNS];
-  int rc = ident_lsq_create(n, m + n, ident_model_residual_prior, ident_model_jacobian_prior, mod, &pf, err);
+  int mc = m + ident_model_ncoupled(mod);
+  int rc = ident_lsq_create(n, mc + n, ident_model_residual_prior, ident_model_jacobian_prior, mod, &pf, err);
   if (!rc) rc = ident_lsq_covariance(pf, x, &co, cov, NULL, NULL, err);
   if (!rc) rc = ident_lsq_create(n, m, ident_model_residual, ident_model_jacobian, mod, &pd, err);
   if (!rc) rc = ident_lsq_covariance(pd, x, &co, NULL, flags, NULL, err);
@@ -252,7 +256,10 @@ int ident_solve(ident_model *mod, const ident_opts *o, ident_result *r, dyn_err 
   double x[IDENT_MAX_UNKNOWNS], rms;
   solve_out best;
   ident_model_set_sigma(mod, o->noise > 0 ? o->noise : 1e-6);
-  int rc = multistart(mod, s, o, x, &best, &r->start_kept, &r->nstarts, err);
+  double p0[IDENT_MAX_UNKNOWNS] = {0};
+  int rc = ident_model_fix_common(mod, p0, err);
+  if (rc) return rc;
+  rc = multistart(mod, s, o, x, &best, &r->start_kept, &r->nstarts, err);
   if (rc) return rc;
   int iterations = best.iterations;
   if (!(o->noise > 0)) {

@@ -113,7 +113,9 @@ static void solve_small(int n, double M[NP][NP], double *b, double inv[NP][NP]) 
   }
 }
 
-/* Ridge: x = (A^T A / s^2 + S^-2)^-1 A^T y / s^2 over the present rows, C = the inverse. */
+/* Ridge: x = (A^T A / s^2 + S^-2 + c c^T)^-1 A^T y / s^2 over the present rows,
+ * C = the inverse; c is the common-Kv prior row, c_j = 1 / (k IDENT_PRIOR_KV_COMMON)
+ * for the k >= 2 kv unknowns. */
 static void ridge(const lin *L, const ident_set *s, const double *y, const unsigned char *present, double sigma,
                   double *x, double C[NP][NP]) {
   double M[NP][NP] = {{0}}, b[NP] = {0};
@@ -125,6 +127,24 @@ static void ridge(const lin *L, const ident_set *s, const double *y, const unsig
     }
   }
   for (int j = 0; j < NP; j++) M[j][j] += 1 / (s->u[j].prior * s->u[j].prior);
+  /* the kv whose column is at least IDENT_COMMON_SEEN of the largest kv column */
+  double norm[NP] = {0}, mx = 0, c[NP] = {0};
+  int in[NP] = {0}, k = 0;
+  for (int j = 0; j < NP; j++) {
+    if (!(s->u[j].kind == IDENT_U_SERVO && s->u[j].mode == SIM_SENS_KV)) continue;
+    for (int i = 0; i < L->npts; i++)
+      if (present[i]) norm[j] += L->A[i][j] * L->A[i][j];
+    norm[j] = sqrt(norm[j]);
+    mx = fmax(mx, norm[j]);
+  }
+  for (int j = 0; j < NP; j++) {
+    in[j] = norm[j] > 0 && norm[j] >= IDENT_COMMON_SEEN * mx;
+    k += in[j];
+  }
+  for (int j = 0; k >= 2 && j < NP; j++)
+    if (in[j]) c[j] = 1.0 / (k * IDENT_PRIOR_KV_COMMON);
+  for (int j = 0; j < NP; j++)
+    for (int i = 0; i < NP; i++) M[j][i] += c[j] * c[i];
   solve_small(NP, M, b, C);
   memcpy(x, b, sizeof b);
 }
@@ -199,6 +219,28 @@ static void check_ridge(lin_case *c, const ident_result *r, double sigma, double
   }
   snprintf(msg, sizeof msg, "%s: correlation X.kv, A.backlash", what);
   assert_close(r->corr[0 * NP + 3], C[0][3] / sqrt(C[0][0] * C[3][3]), 1e-6, 0, msg);
+}
+
+/* X.kv and Y.kv both seen (Y's column made strong), Z.kv not: the common-Kv
+ * prior row holds the mean of X and Y; both solvers against the closed form. */
+static void test_linear_common_kv(void **state) {
+  (void)state;
+  lin_case *c = calloc(1, sizeof *c);
+  lin_setup(c);
+  for (int i = 0; i < c->L.npts; i++) {
+    double t = (double)i / c->L.npts, old = c->L.A[i][1] * 0.05;
+    c->L.A[i][1] = 15e-6 * cos(3.3 * t + 0.7);
+    c->y[i] += c->L.A[i][1] * 0.05 - old; /* keep the true Y change at +5 % */
+  }
+  for (int solver = IDENT_SOLVER_CERES; solver <= IDENT_SOLVER_IPOPT; solver++) {
+    ident_result r;
+    lin_run(c, solver, 1e-6, 1, &r);
+    check_ridge(c, &r, 1e-6, solver == IDENT_SOLVER_CERES ? 1e-7 : 1e-5,
+                solver == IDENT_SOLVER_CERES ? "ceres, common Kv" : "ipopt, common Kv");
+    ident_result_free(&r);
+  }
+  sim_piece_free(&c->pc);
+  free(c);
 }
 
 static void test_linear_ceres(void **state) {
@@ -294,7 +336,7 @@ int main(void) {
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(test_mapping_round_trip),     cmocka_unit_test(test_linear_ceres),
       cmocka_unit_test(test_linear_sigma_estimated), cmocka_unit_test(test_linear_ipopt),
-      cmocka_unit_test(test_forward_matches_sim_run),
+      cmocka_unit_test(test_forward_matches_sim_run), cmocka_unit_test(test_linear_common_kv),
   };
   return cmocka_run_group_tests(tests, NULL, NULL);
 }

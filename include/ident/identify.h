@@ -32,7 +32,8 @@ enum { IDENT_U_SERVO = 0, IDENT_U_NUISANCE = 1 };
 #define IDENT_ANG_UNIT_DEG 0.01
 
 /* Prior widths (1 sigma) in edge terms, docs/identify.md sec. 4. */
-#define IDENT_PRIOR_KV 0.20            /* relative */
+#define IDENT_PRIOR_KV 0.20            /* relative, per axis */
+#define IDENT_PRIOR_KV_COMMON 0.02     /* relative, the mean Kv change of the identified axes */
 #define IDENT_PRIOR_VEL_LOOP 0.30      /* relative change of Kvp (Ti the opposite) */
 #define IDENT_PRIOR_ACCEL 0.50         /* relative */
 #define IDENT_PRIOR_JERK 0.50          /* relative */
@@ -161,7 +162,28 @@ int ident_model_residual(void *mod, const double *p, double *r);
 /* The data Jacobian (m x n) by forward differences, one simulation per
  * column in parallel, each with its own machine copy (deterministic). */
 int ident_model_jacobian(void *mod, const double *p, double *J);
-/* The same with the priors appended: m + n residuals, r_{m+j} = p_j / prior_j. */
+/* A kv unknown takes part in the common-Kv prior when its Jacobian column at
+ * the start is at least this fraction of the largest kv column: the axes the
+ * piece sees. An axis it does not see (Z on the S piece) would otherwise
+ * absorb the prior on the mean and leave the common level free. */
+#define IDENT_COMMON_SEEN 0.1
+
+/* Chooses the kv unknowns of the common-Kv prior from the Jacobian at p0
+ * (one Jacobian evaluation, which the first solver step then reuses).
+ * Called by ident_solve before solving; until then all kv take part. */
+int ident_model_fix_common(ident_model *mod, const double *p0, dyn_err *err);
+
+/* Number of coupled prior rows (0 or 1): the common-Kv prior, when two or
+ * more kv unknowns are identified. */
+int ident_model_ncoupled(const ident_model *mod);
+
+/* The data residuals with the coupled prior rows appended: m + ncoupled
+ * residuals, the last (mean kv change) / IDENT_PRIOR_KV_COMMON. These go
+ * to Ipopt's MAP objective, whose own priors are the diagonal ones. */
+int ident_model_residual_coupled(void *mod, const double *p, double *r);
+int ident_model_jacobian_coupled(void *mod, const double *p, double *J);
+
+/* All priors appended: m + ncoupled + n residuals, the last n p_j / prior_j. */
 int ident_model_residual_prior(void *mod, const double *p, double *r);
 int ident_model_jacobian_prior(void *mod, const double *p, double *J);
 /* Forward-model evaluations so far (simulations, one per residual vector). */
