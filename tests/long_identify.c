@@ -1,0 +1,145 @@
+/* Blind identification study on the real forward model (docs/identify.md
+ * sec. 10): a machine with known faults is simulated with 1 um measurement
+ * noise, and the identification must find the faults, flag them
+ * identifiable, agree between Ceres and Ipopt, and not blame a geometric
+ * error (a pivot offset) on the servos. Times are printed. */
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+#include "testutil.h"
+
+#include "ident/identify.h"
+#include "sim/caseio.h"
+#include "sim/noise.h"
+#include "sim/simulate.h"
+
+#define PARAMS7 "X.kv,Y.kv,Z.kv,A.kv,B.kv,A.backlash,B.backlash"
+
+static sim_machine load_default(void) {
+  sim_machine m;
+  dyn_err err;
+  assert_int_equal(sim_case_load_embedded("default.yaml", &m, &err), 0);
+  return m;
+}
+
+static void set(sim_machine *m, const char *a) {
+  dyn_err err;
+  if (sim_case_apply_set(m, a, &err)) fail_msg("%s", err.msg);
+}
+
+static void run_ident(const sim_machine *m, const ident_set *s, const sim_piece *pc, const sim_meas *meas, int solver,
+                      ident_result *r) {
+  ident_model *mod = NULL;
+  dyn_err err;
+  if (ident_model_create(m, s, pc, meas, NULL, &mod, &err)) fail_msg("%s", err.msg);
+  ident_opts o;
+  ident_opts_init(&o);
+  o.solver = solver;
+  o.noise = 1e-6;
+  if (ident_solve(mod, &o, r, &err)) fail_msg("%s", err.msg);
+  ident_model_free(&mod);
+  printf("  %s: %s, %d iterations, %ld simulations, %.1f s, rms %.3f um\n", solver ? "ipopt" : "ceres",
+         r->status_text, r->iterations, r->evals, r->wall_time_s, r->rms_um);
+  for (int j = 0; j < s->n; j++) {
+    char label[64];
+    ident_unknown_label(&s->u[j], label, sizeof label);
+    printf("    %-28s nominal %10.5g  value %10.5g  std %9.3g %-10s %s\n", label, s->u[j].nominal, r->est[j].value,
+           r->est[j].std, s->u[j].unit, r->est[j].identifiable ? "identifiable" : "-");
+  }
+}
+
+static void meas_of(const sim_piece *pc, const double *dev, sim_meas *ms) {
+  memset(ms, 0, sizeof *ms);
+  ms->npts = ms->npresent = pc->npts;
+  ms->dev = malloc((size_t)pc->npts * sizeof *ms->dev);
+  ms->present = malloc((size_t)pc->npts);
+  memcpy(ms->dev, dev, (size_t)pc->npts * sizeof *dev);
+  memset(ms->present, 1, (size_t)pc->npts);
+}
+
+static void test_servo_faults(void **state) {
+  (void)state;
+  sim_machine nom = load_default(), truth = nom;
+  set(&truth, "X.kv*=0.85");
+  set(&truth, "Y.kv*=1.10");
+  set(&truth, "A.backlash=0.03");
+  sim_run_opts ro;
+  sim_run_opts_init(&ro);
+  ro.noise = 1e-6;
+  ro.seed = 11;
+  sim_result sr;
+  dyn_err err;
+  if (sim_run(&truth, &ro, &sr, &err)) fail_msg("%s", err.msg);
+  sim_meas ms;
+  meas_of(&sr.piece, sr.dev, &ms);
+  ident_set s;
+  assert_int_equal(ident_set_build(&nom, PARAMS7, 0, &s, &err), 0);
+  ident_result rc, ri;
+  printf("servo faults X.kv -15 %%, Y.kv +10 %%, A.backlash 0.03 deg, noise 1 um, 7 unknowns:\n");
+  run_ident(&nom, &s, &sr.piece, &ms, IDENT_SOLVER_CERES, &rc);
+  run_ident(&nom, &s, &sr.piece, &ms, IDENT_SOLVER_IPOPT, &ri);
+  const double truth_v[3] = {truth.axis[SIM_X].kv * 0.06, truth.axis[SIM_Y].kv * 0.06, 0.03};
+  int idx[3] = {0, 1, -1}; /* X.kv, Y.kv; A.backlash looked up (stored axis-major) */
+  for (int j = 0; j < s.n; j++)
+    if (s.u[j].axis == SIM_A && s.u[j].mode == SIM_SENS_BACKLASH) idx[2] = j;
+  assert_true(idx[2] >= 0);
+  const double tol[3] = {0.03, 0.03, 0.20};
+  for (int k = 0; k < 3; k++) {
+    char msg[96];
+    snprintf(msg, sizeof msg, "ceres: %s.%s against the truth", sim_axis_names[s.u[idx[k]].axis], s.u[idx[k]].name);
+    assert_close(rc.est[idx[k]].value, truth_v[k], 0, tol[k], msg);
+    assert_true(rc.est[idx[k]].identifiable);
+  }
+  for (int j = 0; j < s.n; j++) {
+    double d = fabs(rc.est[j].p - ri.est[j].p), u = fmax(rc.est[j].p_std, ri.est[j].p_std);
+    char msg[96];
+    snprintf(msg, sizeof msg, "ceres vs ipopt, unknown %d (p units, within 1 std)", j);
+    assert_close(d, 0, u, 0, msg);
+  }
+  ident_result_free(&rc);
+  ident_result_free(&ri);
+  sim_meas_free(&ms);
+  sim_result_free(&sr);
+}
+
+static void test_pivot_offset(void **state) {
+  (void)state;
+  sim_machine nom = load_default(), act = nom;
+  set(&act, "kinematics.b_offset_x_mm=0.01");
+  dyn_err err;
+  ident_sim_ctx *c = NULL;
+  if (ident_sim_ctx_create(&nom, &c, &err)) fail_msg("%s", err.msg);
+  const sim_piece *pc = ident_sim_ctx_piece(c);
+  double *dev = malloc((size_t)pc->npts * sizeof *dev);
+  if (ident_forward_sim(c, &nom, &act, dev, &err)) fail_msg("%s", err.msg);
+  sim_noise g;
+  sim_noise_seed(&g, 23);
+  for (int i = 0; i < pc->npts; i++) dev[i] += 1e-6 * sim_noise_gauss(&g);
+  sim_meas ms;
+  meas_of(pc, dev, &ms);
+  ident_set s;
+  assert_int_equal(ident_set_build(&nom, PARAMS7, 1, &s, &err), 0);
+  ident_result r;
+  printf("pivot offset b_offset_x +0.01 mm, noise 1 um, %d unknowns (nuisance on):\n", s.n);
+  run_ident(&nom, &s, pc, &ms, IDENT_SOLVER_CERES, &r);
+  for (int j = 0; j < s.nservo; j++) {
+    /* no servo fault: within 2 std of 0, or a change below 2 % (backlash: below 0.001 mm, p 0.1) */
+    double small = s.u[j].relative ? 0.02 : 0.1;
+    char msg[96];
+    snprintf(msg, sizeof msg, "%s.%s: no servo fault (|p| <= 2 std or <= %g)", sim_axis_names[s.u[j].axis],
+             s.u[j].name, small);
+    assert_close(r.est[j].p, 0, fmax(2 * r.est[j].p_std, small), 0, msg);
+  }
+  ident_result_free(&r);
+  sim_meas_free(&ms);
+  free(dev);
+  ident_sim_ctx_free(&c);
+}
+
+int main(void) {
+  const struct CMUnitTest tests[] = {cmocka_unit_test(test_servo_faults), cmocka_unit_test(test_pivot_offset)};
+  return cmocka_run_group_tests(tests, NULL, NULL);
+}
