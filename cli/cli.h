@@ -75,5 +75,6 @@ int cmd_sensitivity(int argc, char **argv);
 int cmd_evaluate(int argc, char **argv);
 int cmd_ce(int argc, char **argv);
 int cmd_identify(int argc, char **argv);
+int cmd_tune(int argc, char **argv);
 
 #endif

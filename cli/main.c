@@ -9,11 +9,12 @@
 static const cli_command commands[] = {
   {"simulate", cmd_simulate, "simulate cutting a test piece; contour error per zone"},
   {"case", cmd_case, "print the resolved machine description"},
-  {"points", cmd_points, "export the measuring plan (CSV) for programming a CMM"},
+  {"points", cmd_points, "export the measuring plan (CSV) for a CMM; --optimal designs a D-optimal one"},
   {"post", cmd_post, "write the axis program (inverse kinematics) as CSV"},
   {"sensitivity", cmd_sensitivity, "zone sensitivity tables: how each axis parameter moves each zone's error"},
   {"evaluate", cmd_evaluate, "comprehensive evaluation of a measured piece: grades, levels, ranked error causes"},
   {"identify", cmd_identify, "identify servo parameters (Kv, velocity loop, limits, backlash) from a measured piece"},
+  {"tune", cmd_tune, "propose controller changes (MD32200, MD32450, ...) from a measured piece, checked by simulation"},
   {"ce", cmd_ce, "CE mathematics on your data: entropy weights of a table, ridge memberships"},
   {"help", cmd_help, "show help for a command"},
 };
