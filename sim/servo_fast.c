@@ -7,14 +7,18 @@
  * leaves its region, the crossing time of each such element is located by
  * Illinois false position on the exact solution, the earliest crossing is
  * taken (the state just past it, so the new mode is consistent), and the
- * rest of the step continues in the new mode. */
+ * rest of the step continues in the new mode. Within one stretch (one mode,
+ * one start state) every state computed is kept by its time, and the scan
+ * points of whole steps use cached maps, so no matrix exponential is
+ * evaluated twice for the same time. */
 #include "servo_impl.h"
 
 #include <math.h>
 #include <string.h>
 
 #define MAX_SWITCHES_PER_STEP 1000
-#define SCAN_POINTS 4
+#define SCAN_POINTS (SRV_QUARTERS + 1)
+#define MEMO 8 /* states kept per stretch */
 #define TAYLOR_MAX 60 /* terms of the series used to locate a crossing */
 
 /* Upper / lower bound of region r of element e (closed regions). */
@@ -83,29 +87,73 @@ static void apply(const double *Phi, int n, const double *z, double *x) {
   }
 }
 
-static void state_at(const srv_plant *p, const double *M, const double *z, double t, double *x) {
+/* One stretch of a step: mode `region` (matrix M), start z = [x; u; 1], and
+ * the states x(t) computed on it so far (the last MEMO, by time). */
+typedef struct span {
+  srv_plant *p;
+  const int *region;
+  const double *z;
+  double M[SRV_ZMAX * SRV_ZMAX];
+  int nmemo;
+  double mt[MEMO], mx[MEMO][SRV_NMAX];
+} span;
+
+static void span_init(span *s, srv_plant *p, const int *region, const double *z) {
+  s->p = p;
+  s->region = region;
+  s->z = z;
+  s->nmemo = 0;
+  srv_system(p, region, s->M);
+}
+
+static void memo_put(span *s, double t, const double *x) {
+  int k = s->nmemo++ % MEMO;
+  s->mt[k] = t;
+  memcpy(s->mx[k], x, sizeof(double) * s->p->n);
+}
+
+/* x(t) on the stretch: kept, or expm(M t) z (then kept). */
+static void state_at(span *s, double t, double *x) {
+  int n = s->p->n, have = s->nmemo < MEMO ? s->nmemo : MEMO;
+  for (int k = 0; k < have; k++)
+    if (s->mt[k] == t) {
+      memcpy(x, s->mx[k], sizeof(double) * n);
+      return;
+    }
   double Phi[SRV_NMAX * SRV_ZMAX];
-  map_at(p, M, t, Phi);
-  apply(Phi, p->n, z, x);
+  map_at(s->p, s->M, t, Phi);
+  apply(Phi, n, s->z, x);
+  memo_put(s, t, x);
+}
+
+/* Maps to the scan points of a whole step in the stretch's mode (cached by
+ * mode; the same times and matrix as state_at would use, so the same bits). */
+static const double *scan_maps(span *s) {
+  srv_plant *p = s->p;
+  int idx = srv_mode_index(p, s->region), slot = idx % SRV_QSLOTS;
+  if (p->qkey[slot] != idx + 1) {
+    for (int i = 1; i < SCAN_POINTS; i++) map_at(p, s->M, p->h_cache * i / SCAN_POINTS, p->qmap[slot][i - 1]);
+    p->qkey[slot] = idx + 1;
+  }
+  return p->qmap[slot][0];
 }
 
 /* g(t) = side * (value_e(x(t)) - thr): <= 0 inside, > 0 past the crossing. */
-static double guard(const srv_plant *p, const double *M, const double *z, int e, int side, double thr, double t) {
+static double guard(span *s, int e, int side, double thr, double t) {
   double x[SRV_NMAX];
-  state_at(p, M, z, t, x);
-  return side * (srv_elem_value(p, e, x) - thr);
+  state_at(s, t, x);
+  return side * (srv_elem_value(s->p, e, x) - thr);
 }
 
 /* Illinois false position on [a, b] with g(a) <= 0 < g(b); returns the right
  * end of the final bracket (a time at which the crossing has happened). */
-static double locate(const srv_plant *p, const double *M, const double *z, int e, int side, double thr, double a,
-                     double b, double tol) {
-  double ga = guard(p, M, z, e, side, thr, a), gb = guard(p, M, z, e, side, thr, b);
+static double locate(span *s, int e, int side, double thr, double a, double b, double tol) {
+  double ga = guard(s, e, side, thr, a), gb = guard(s, e, side, thr, b);
   int kept = 0;
   for (int it = 0; it < 200 && b - a > tol; it++) {
     double t = (it % 4 == 3) ? 0.5 * (a + b) : a - ga * (b - a) / (gb - ga);
     if (!(t > a && t < b)) t = 0.5 * (a + b);
-    double g = guard(p, M, z, e, side, thr, t);
+    double g = guard(s, e, side, thr, t);
     if (g > 0) {
       b = t;
       gb = g;
@@ -122,18 +170,25 @@ static double locate(const srv_plant *p, const double *M, const double *z, int e
 }
 
 /* The first scan interval [*ta, *tb] of [0, left] at whose end some element
- * is outside its region (the end of the step is known to be one); xa, xb the
- * states at its ends. */
-static void first_interval(const srv_plant *p, const double *M, const double *z, const int *region, double left,
-                           double *ta, double *tb, double *xa, double *xb) {
+ * is outside its region (the end of the step is known to be one, its state
+ * kept); xa, xb the states at its ends. A whole step's scan points come from
+ * the cached maps. */
+static void first_interval(span *s, double left, double *ta, double *tb, double *xa, double *xb) {
+  const srv_plant *p = s->p;
+  const double *Q = left == p->h_cache ? scan_maps(s) : NULL;
   double thr;
   *ta = 0;
-  memcpy(xa, z, sizeof(double) * p->n);
+  memcpy(xa, s->z, sizeof(double) * p->n);
   for (int i = 1; i < SCAN_POINTS; i++) {
     double t = left * i / SCAN_POINTS;
-    state_at(p, M, z, t, xb);
+    if (Q) {
+      apply(Q + (size_t)(i - 1) * SRV_NMAX * SRV_ZMAX, p->n, s->z, xb);
+      memo_put(s, t, xb);
+    } else {
+      state_at(s, t, xb);
+    }
     for (int e = 0; e < p->nelem; e++)
-      if (outside(p, e, region[e], xb, &thr)) {
+      if (outside(p, e, s->region[e], xb, &thr)) {
         *tb = t;
         return;
       }
@@ -141,7 +196,7 @@ static void first_interval(const srv_plant *p, const double *M, const double *z,
     memcpy(xa, xb, sizeof(double) * p->n);
   }
   *tb = left;
-  state_at(p, M, z, left, xb);
+  state_at(s, left, xb);
 }
 
 /* Taylor coefficients of the state over [ta, ta + W] in the scaled time
@@ -204,25 +259,26 @@ static double locate_poly(const double *c, int K, int side, double thr, double t
  * each element leaving its region by tb is located on the Taylor series of
  * the exact solution from ta (cheap, converged to rounding), or on the exact
  * solution itself if the series does not converge. */
-static double earliest(const srv_plant *p, const double *M, const double *z, const int *region, double ta,
-                       double tb, const double *xa, const double *xb, double tol, int *e_out, int *side_out) {
+static double earliest(span *s, double ta, double tb, const double *xa, const double *xb, double tol, int *e_out,
+                       int *side_out) {
+  const srv_plant *p = s->p;
   double best = tb, D[TAYLOR_MAX * SRV_ZMAX], c[TAYLOR_MAX];
   int K = -1, w = p->n + 2;
   *e_out = -1;
   for (int e = 0; e < p->nelem; e++) {
     double thr, t;
-    int side = outside(p, e, region[e], xb, &thr);
+    int side = outside(p, e, s->region[e], xb, &thr);
     if (!side) continue;
-    if (K < 0) K = taylor(p, M, xa, z[p->n], tb - ta, D);
+    if (K < 0) K = taylor(p, s->M, xa, s->z[p->n], tb - ta, D);
     if (K > 0) {
       for (int k = 0; k < K; k++) c[k] = srv_elem_value(p, e, D + k * w);
       t = ta + (tb - ta) * locate_poly(c, K, side, thr, tol / (tb - ta));
       /* The new mode needs the exact state past the crossing: where the
        * series and the exact solution disagree in the last bits, finish on
        * the exact solution (else the switch would be undone and retried). */
-      if (t < tb && !(guard(p, M, z, e, side, thr, t) > 0)) t = locate(p, M, z, e, side, thr, t, tb, tol);
+      if (t < tb && !(guard(s, e, side, thr, t) > 0)) t = locate(s, e, side, thr, t, tb, tol);
     } else {
-      t = locate(p, M, z, e, side, thr, ta, tb, tol);
+      t = locate(s, e, side, thr, ta, tb, tol);
     }
     if (*e_out < 0 || t < best) {
       best = t;
@@ -242,7 +298,8 @@ static int all_inside(const srv_plant *p, const int *region, const double *x) {
 int srv_fast_step(srv_plant *p, double *x, int *region, double u, double h, double event_tol, long *nswitch,
                   dyn_err *err) {
   int n = p->n;
-  double left = h, z[SRV_ZMAX], x1[SRV_NMAX], M[SRV_ZMAX * SRV_ZMAX];
+  double left = h, z[SRV_ZMAX], x1[SRV_NMAX];
+  span sp;
   settle(p, x, region, nswitch);
   for (int sw = 0; sw < MAX_SWITCHES_PER_STEP; sw++) {
     memcpy(z, x, sizeof(double) * n);
@@ -255,20 +312,19 @@ int srv_fast_step(srv_plant *p, double *x, int *region, double u, double h, doub
         return DYN_OK;
       }
     }
-    srv_system(p, region, M);
-    if (left != p->h_cache) {
-      state_at(p, M, z, left, x1);
-      if (all_inside(p, region, x1)) {
-        memcpy(x, x1, sizeof(double) * n);
-        return DYN_OK;
-      }
+    span_init(&sp, p, region, z);
+    if (left == p->h_cache) memo_put(&sp, left, x1);
+    state_at(&sp, left, x1);
+    if (left != p->h_cache && all_inside(p, region, x1)) {
+      memcpy(x, x1, sizeof(double) * n);
+      return DYN_OK;
     }
     double ta, tb, xa[SRV_NMAX], xb[SRV_NMAX];
     int e, side = 0;
-    first_interval(p, M, z, region, left, &ta, &tb, xa, xb);
-    double t = earliest(p, M, z, region, ta, tb, xa, xb, event_tol, &e, &side);
+    first_interval(&sp, left, &ta, &tb, xa, xb);
+    double t = earliest(&sp, ta, tb, xa, xb, event_tol, &e, &side);
     if (e < 0) return dyn_err_set(err, DYN_EINTERNAL, "servo: mode switch detected but not located");
-    state_at(p, M, z, t, x);
+    state_at(&sp, t, x);
     region[e] += side;
     (*nswitch)++;
     settle(p, x, region, nswitch);

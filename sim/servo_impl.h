@@ -23,6 +23,8 @@
 #define SRV_ZMAX (SRV_NMAX + 2)    /* augmented with u and 1 */
 #define SRV_NELEM 5                /* <= 3 friction + 2 transmissions */
 #define SRV_OSC_MAX 64             /* largest osc_reversals */
+#define SRV_QUARTERS 3             /* inner scan points of a step with a switch */
+#define SRV_QSLOTS 16              /* modes with cached scan-point maps */
 
 typedef struct srv_fric {
   int body;
@@ -51,6 +53,12 @@ typedef struct srv_plant {
   double h_cache;         /* step of the cached maps */
   double *cache;          /* nmodes * n * (n+2): rows 0..n-1 of expm(M h_cache) */
   unsigned char *have;    /* nmodes flags */
+  /* Maps to the scan points i h_cache / (SRV_QUARTERS + 1), i = 1..SRV_QUARTERS,
+   * of recently switching modes (slot = mode index mod SRV_QSLOTS; qkey = mode
+   * index + 1, 0 empty): a switch in a whole step is searched without a new
+   * matrix exponential. Zeroed by srv_plant_init. */
+  int qkey[SRV_QSLOTS];
+  double qmap[SRV_QSLOTS][SRV_QUARTERS][SRV_NMAX * SRV_ZMAX];
 } srv_plant;
 
 /* Builds the plant of axis a (rotary or linear) and allocates the map cache
@@ -140,9 +148,13 @@ int srv_first_dir(const double *s, int stride, int n);
 /* Per mode, the kps speed-loop sub-steps of one position cycle with the
  * unsaturated PI in the loop are one linear map of zeta = [x; S; wA; wB; 1]
  * (wA the speed setpoint of the sub-steps before the dead-time boundary d,
- * wB of the others). Stored per mode: the combined map (rows x and S) and
- * the check rows: per sub-step i the torque command u_i and the value of
- * every switching element at the end of sub-step i. */
+ * wB of the others). Stored per mode: the combined map (rows x and S), the
+ * check rows (per sub-step i the torque command u_i and the value of every
+ * switching element at the end of sub-step i), the bound rows (per checked
+ * quantity the largest |coefficient| over the sub-steps, which bounds how
+ * far the quantity can move between two cycle states) and a reference: the
+ * cycle state of the last row-by-row check with each quantity's distance to
+ * its limit there. */
 typedef struct srv_cycle {
   int enabled;            /* 0: kps too large, every cycle takes the sub-step path */
   int n, N, kps, d;       /* states, cycle-state size n+4, sub-steps, first sub-step with wB */
@@ -150,11 +162,19 @@ typedef struct srv_cycle {
   int nchk;               /* check rows per sub-step: 1 + nsw */
   double kvp, ti, Ts;
   double umax;            /* |u_i| must stay below this (torque limit less a rounding margin) */
-  size_t per_mode;        /* doubles per mode: (n+1) N + kps nchk N */
-  double *maps;           /* per mode, both parts stored column by column */
-  double *work;           /* per_mode doubles: a map being built (row-major) */
+  double lo[SRV_NELEM][3], hi[SRV_NELEM][3]; /* region of switching element q shrunk by the margin */
+  double t[SRV_CMAX];     /* rigid motion of the positions: no element value changes along it */
+  int dq;                 /* whole position cycles of the dead time: delay / kps */
+  int vb1[SRV_NELEM], vb2[SRV_NELEM]; /* switching element q = va1 x[vb1] - x[vb2] (vb2 < 0: x[vb1]) */
+  double va1[SRV_NELEM];
+  double clo[SRV_NELEM][3], chi[SRV_NELEM][3]; /* closed regions of switching element q */
+  size_t off_e, off_b, off_a, off_ref; /* parts of a mode's block (sim/servo_cycle.c, layout) */
+  size_t per_mode;        /* doubles per mode */
+  double *maps;           /* per mode: map, check and bound rows, reference */
+  double *work;           /* a map being built (row-major) */
   unsigned char *have;
   long used;              /* cycles taken with the combined map */
+  long exact;             /* of these, cycles whose element rows were evaluated one by one */
 } srv_cycle;
 
 /* Sets up the cache for plant p and controller c (after both are set up).

@@ -10,6 +10,7 @@
 
 #include "testutil.h"
 #include "sim/servo.h"
+#include "../sim/servo_impl.h"
 
 #define KV(edge) ((edge) * 1000.0 / 60.0)
 #define DEG (M_PI / 180.0)
@@ -356,6 +357,76 @@ static void test_combined_matches_substeps(void **state) {
   combined_vs_substeps(&m, "posctrl 2 ms, dead time 0.3 ms, A with feedforward");
 }
 
+/* The bound that lets srv_cycle_try skip the row-by-row check must be
+ * conservative: driven through a sine with direction reversals (friction
+ * regions crossed, backlash contact changing), a cycle object keeping its
+ * references decides every cycle exactly like a fresh object (no reference,
+ * always the row-by-row check), with the same bits of state, integral and
+ * largest torque; and the bound does decide most cycles. */
+static void bound_vs_rows(const sim_machine *m, int axis, double amp) {
+  enum { NS = 3001 };
+  static double s[NS];
+  const sim_axis *a = &m->axis[axis];
+  srv_plant p;
+  srv_ctrl c;
+  srv_cycle keep;
+  dyn_err err;
+  double x[SRV_NMAX], mt_fresh = 0, mt_keep = 0;
+  int region[SRV_NELEM];
+  long differ = 0, taken = 0, fallback = 0, nsw = 0;
+  for (int i = 0; i < NS; i++) s[i] = amp * sin(2 * M_PI * i * m->ctl.posctrl_cycle / 1.0);
+  assert_int_equal(srv_plant_init(&p, a, axis, m->ctl.speedctrl_cycle, &err), 0);
+  int dir0 = srv_first_dir(s, 1, NS);
+  assert_int_equal(srv_ctrl_init(&c, a, &m->ctl, p.motor_per_load, dir0, sim_axis_names[axis], &err), 0);
+  srv_equilibrium(&p, s[0], dir0, a->backlash_comp, x, region);
+  assert_int_equal(srv_cycle_init(&keep, &p, &c, &err), 0);
+  for (int k = 0; k < NS - 1; k++) {
+    srv_ctrl_position(&c, s, 1, NS, k, srv_meas_pos(&p, x));
+    srv_cycle fresh;
+    srv_ctrl cf = c, ck = c;
+    double xf[SRV_NMAX], xk[SRV_NMAX];
+    memcpy(xf, x, sizeof xf);
+    memcpy(xk, x, sizeof xk);
+    assert_int_equal(srv_cycle_init(&fresh, &p, &c, &err), 0);
+    int okf = srv_cycle_try(&fresh, &p, &cf, k, xf, region, &mt_fresh);
+    int okk = srv_cycle_try(&keep, &p, &ck, k, xk, region, &mt_keep);
+    srv_cycle_free(&fresh);
+    if (okf != okk || memcmp(xf, xk, sizeof(double) * p.n) || cf.S != ck.S || mt_fresh != mt_keep) differ++;
+    if (okf) {
+      memcpy(x, xf, sizeof xf);
+      c = cf;
+      taken++;
+      continue;
+    }
+    fallback++;
+    for (int i = 0; i < c.kps; i++) {
+      int sat;
+      double u = srv_ctrl_speed(&c, srv_ctrl_speed_setpoint(&c, (long)k * c.kps + i), x[1], &sat);
+      assert_int_equal(srv_fast_step(&p, x, region, u, c.Ts, 1e-12, &nsw, &err), 0);
+    }
+  }
+  printf("  axis %s: %ld cycles combined (%ld checked row by row), %ld by sub-steps, %ld mode switches, %ld differ\n",
+         sim_axis_names[axis], taken, keep.exact, fallback, nsw, differ);
+  assert_int_equal(differ, 0);
+  assert_true(fallback > 0 && nsw > 0);      /* the limits were reached */
+  assert_true(keep.exact * 3 < taken * 2);    /* and the bound decided a third of the cycles or more */
+  srv_cycle_free(&keep);
+  srv_plant_free(&p);
+}
+
+static void test_cycle_bound_conservative(void **state) {
+  (void)state;
+  sim_machine m;
+  machine(&m);
+  for (int i = 0; i < SIM_NAXES; i++) {
+    m.axis[i].motor_friction = 0.1;
+    m.axis[i].load_friction = sim_axis_is_rotary(i) ? 20 : 100;
+    m.axis[i].backlash = sim_axis_is_rotary(i) ? 0.003 * DEG : 5e-6;
+  }
+  bound_vs_rows(&m, SIM_X, 2e-3);
+  bound_vs_rows(&m, SIM_A, 2 * DEG);
+}
+
 static void test_deterministic_over_threads(void **state) {
   (void)state;
   sim_machine m;
@@ -409,6 +480,7 @@ int main(void) {
       cmocka_unit_test(test_fast_matches_cvodes_linear),
       cmocka_unit_test(test_fast_matches_cvodes_nonlinear),
       cmocka_unit_test(test_combined_matches_substeps),
+      cmocka_unit_test(test_cycle_bound_conservative),
       cmocka_unit_test(test_deterministic_over_threads),
       cmocka_unit_test(test_ideal_and_errors),
   };
