@@ -128,11 +128,32 @@ static void test_two_faults(void **state) {
   ce_eval_result_free(&r);
 }
 
+/* The identification blind study's machine (long_identify.c): X kv -15 %,
+ * Y kv +10 %, A backlash 0.03 deg. CE must rank the three faults first (the
+ * two Kv faults ahead); the identification then gives the amounts. */
+static void test_blind_study_faults(void **state) {
+  (void)state;
+  sim_machine m = nominal;
+  set(&m, "X.kv*=0.85");
+  set(&m, "Y.kv*=1.10");
+  set(&m, "A.backlash=0.03");
+  ce_eval_result r;
+  cut_and_evaluate(&m, "X kv -15 %, Y kv +10 %, A backlash 0.03 deg", &r);
+  int rx = rank_of(&r, SIM_X, SIM_SENS_KV), ry = rank_of(&r, SIM_Y, SIM_SENS_KV);
+  int ra = rank_of(&r, SIM_A, SIM_SENS_BACKLASH);
+  printf("ranks: X kv %d, Y kv %d, A backlash %d\n", rx + 1, ry + 1, ra + 1);
+  assert_true(rx >= 0 && rx < 2);
+  assert_true(ry >= 0 && ry < 2);
+  assert_true(ra >= 0 && ra < 3);
+  ce_eval_result_free(&r);
+}
+
 int main(void) {
   const struct CMUnitTest tests[] = {
     cmocka_unit_test(test_x_kv),
     cmocka_unit_test(test_a_backlash),
     cmocka_unit_test(test_two_faults),
+    cmocka_unit_test(test_blind_study_faults),
   };
   return cmocka_run_group_tests(tests, setup, teardown);
 }
