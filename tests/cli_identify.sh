@@ -1,0 +1,48 @@
+#!/usr/bin/env bash
+# Command-line contract of `dynacc identify` (issue 5): the JSON keys other
+# tools rely on, a simulated fault found, and exit codes with messages for
+# (Ceres against Ipopt on the real model: long_identify.c; Ipopt is slow here)
+
+# bad input. usage: cli_identify.sh PATH/TO/dynacc SOURCE_DIR
+set -u
+bin=$1
+tmp=$(mktemp -d); trap 'rm -rf "$tmp"' EXIT
+export DYNACC_CACHE_DIR="$tmp/cache"
+fails=0; passes=0
+check() { # check NAME CONDITION... (its output is not shown)
+  local name=$1; shift
+  if "$@" >/dev/null; then passes=$((passes+1)); else echo "FAIL: $name"; fails=$((fails+1)); fi
+}
+expect_exit() { # expect_exit CODE CMD...
+  local want=$1; shift
+  "$@" >"$tmp/out" 2>"$tmp/err"; local got=$?
+  [ "$got" -eq "$want" ] || { echo "  exit $got, expected $want: $*" >&2; cat "$tmp/err" >&2; return 1; }
+}
+
+# a measurement of the default machine with X Kv 10 % low, 1 um noise
+check "simulate the fault" expect_exit 0 "$bin" simulate --set X.kv*=0.9 --noise-um 1 --out "$tmp/x.csv"
+check "identify --json" expect_exit 0 "$bin" identify "$tmp/x.csv" --params X.kv,Y.kv --no-nuisance --json
+check "json contract" jq -e '(.solver == "ceres") and (.converged == true) and (.rms_um | type == "number")
+  and (.parameters | length == 2)
+  and (.parameters[0] | has("axis") and has("name") and has("nominal") and has("value") and has("std") and has("identifiable"))' \
+  "$tmp/out"
+# X.kv 2.5 * 0.9 = 2.25 within 3 std; Y.kv unchanged within 3 std; both identifiable
+check "X kv found" jq -e '.parameters[] | select(.axis == "X" and .name == "kv")
+  | (((.value - 2.25) | fabs) < 3 * .std + 1e-3) and .identifiable' "$tmp/out"
+check "Y kv unchanged" jq -e '.parameters[] | select(.axis == "Y" and .name == "kv")
+  | (((.value - 2.5) | fabs) < 3 * .std + 1e-3)' "$tmp/out"
+
+# (Ceres against Ipopt on the real model: long_identify.c; Ipopt is slow here)
+
+# bad input
+check "unknown parameter exits 3" expect_exit 3 "$bin" identify "$tmp/x.csv" --params X.kvv
+check "unknown parameter message" grep -q "X.kvv" "$tmp/err"
+check "missing file exits 4" expect_exit 4 "$bin" identify "$tmp/none.csv"
+check "missing file message" grep -q "none.csv" "$tmp/err"
+check "bad solver is usage" expect_exit 2 "$bin" identify "$tmp/x.csv" --solver newton
+head -5 "$tmp/x.csv" > "$tmp/short.csv"
+check "missing points exit 3" expect_exit 3 "$bin" identify "$tmp/short.csv" --params X.kv --no-nuisance
+check "missing points message" grep -qi "missing" "$tmp/err"
+
+echo "$passes passed, $fails failed"
+[ "$fails" -eq 0 ]
