@@ -14,34 +14,7 @@ const double ident_pd_heights[IDENT_PD_NHEIGHTS] = {0.2, 0.35, 0.5, 0.65, 0.8};
 
 /* ---- candidates ------------------------------------------------------------- */
 
-#define ARC_SAMPLES 4096   /* arc-length table of the bottom curve (as the default plan's) */
 
-typedef struct arc_table {
-  double u[ARC_SAMPLES + 1], s[ARC_SAMPLES + 1];
-} arc_table;
-
-static void build_arc(const sim_surface *sf, arc_table *a) {
-  sim_vec3 prev = {0, 0, 0};
-  for (int i = 0; i <= ARC_SAMPLES; i++) {
-    a->u[i] = sf->u0 + (sf->u1 - sf->u0) * i / ARC_SAMPLES;
-    sim_vec3 p;
-    sim_curve_eval(&sf->bottom, a->u[i], &p, NULL, NULL);
-    a->s[i] = i ? a->s[i - 1] + sim_v3_norm(sim_v3_sub(p, prev)) : 0;
-    prev = p;
-  }
-}
-
-/* u at arc length s (linear in the table). */
-static double arc_u(const arc_table *a, double s) {
-  int lo = 0, hi = ARC_SAMPLES;
-  while (hi - lo > 1) {
-    int mid = (lo + hi) / 2;
-    if (s < a->s[mid]) hi = mid;
-    else lo = mid;
-  }
-  double f = (s - a->s[lo]) / (a->s[hi] - a->s[lo]);
-  return a->u[lo] + f * (a->u[hi] - a->u[lo]);
-}
 
 /* Grid positions on a strip of length len: every step from the margin to
  * len - margin, centred in that interval. */
@@ -61,12 +34,12 @@ static void put_point(const sim_piece *pc, int s, int index, double u, double v,
 }
 
 /* Surface s's grid points and then its plan points, from out[k]. */
-static int fill_surface(const sim_piece *pc, int s, double step, const arc_table *at, ident_pd_cands *c, int k) {
-  double len = at->s[ARC_SAMPLES];
+static int fill_surface(const sim_piece *pc, int s, double step, const sim_arc_table *at, ident_pd_cands *c, int k) {
+  double len = at->s[SIM_ARC_SAMPLES];
   int npos = grid_count(len, step), index = 0;
   double s0 = 0.5 * (len - (npos - 1) * step);
   for (int i = 0; i < npos; i++) {
-    double u = arc_u(at, s0 + i * step);
+    double u = sim_arc_u(at, s0 + i * step);
     for (int h = 0; h < IDENT_PD_NHEIGHTS; h++) put_point(pc, s, ++index, u, ident_pd_heights[h], &c->pts[k++]);
   }
   for (int i = 0; i < pc->npts; i++) {
@@ -84,12 +57,12 @@ int ident_pd_candidates(const sim_piece *pc, double step, ident_pd_cands *c, dyn
     return dyn_err_set(err, DYN_EINVAL, "plan design: candidates need the S piece (side surfaces with zones)");
   if (!(step >= 0.1e-3 && step <= 100e-3))
     return dyn_err_set(err, DYN_EINVAL, "plan design: candidate step %g mm (allowed 0.1 .. 100 mm)", step * 1e3);
-  arc_table *at = malloc(sizeof *at);
+  sim_arc_table *at = malloc(sizeof *at);
   if (!at) return dyn_err_set(err, DYN_ENOMEM, "plan design: out of memory");
   int total = pc->npts;
   for (int s = 0; s < pc->nsurf; s++) {
-    build_arc(&pc->surf[s], at);
-    total += IDENT_PD_NHEIGHTS * grid_count(at->s[ARC_SAMPLES], step);
+    sim_arc_build(&pc->surf[s], at);
+    total += IDENT_PD_NHEIGHTS * grid_count(at->s[SIM_ARC_SAMPLES], step);
   }
   c->pts = malloc((size_t)total * sizeof *c->pts);
   c->default_idx = malloc(((size_t)pc->npts + 1) * sizeof *c->default_idx);
@@ -99,7 +72,7 @@ int ident_pd_candidates(const sim_piece *pc, double step, ident_pd_cands *c, dyn
   }
   int k = 0;
   for (int s = 0; s < pc->nsurf; s++) {
-    build_arc(&pc->surf[s], at);
+    sim_arc_build(&pc->surf[s], at);
     k = fill_surface(pc, s, step, at, c, k);
   }
   free(at);

@@ -258,3 +258,31 @@ void sim_piece_free(sim_piece *pc) {
   free(pc->pts);
   memset(pc, 0, sizeof *pc);
 }
+
+/* ---- arc length of the bottom curve ----------------------------------------- */
+
+void sim_arc_build(const sim_surface *sf, sim_arc_table *a) {
+  sim_vec3 prev = {0, 0, 0};
+  for (int i = 0; i <= SIM_ARC_SAMPLES; i++) {
+    a->u[i] = sf->u0 + (sf->u1 - sf->u0) * i / SIM_ARC_SAMPLES;
+    sim_vec3 p;
+    sim_curve_eval(&sf->bottom, a->u[i], &p, NULL, NULL);
+    a->s[i] = i ? a->s[i - 1] + sim_v3_norm(sim_v3_sub(p, prev)) : 0;
+    prev = p;
+  }
+}
+
+/* Linear interpolation in one column of the table at x of the other. */
+static double arc_lookup(const double *xs, const double *ys, double x) {
+  int lo = 0, hi = SIM_ARC_SAMPLES;
+  while (hi - lo > 1) {
+    int mid = (lo + hi) / 2;
+    if (x < xs[mid]) hi = mid;
+    else lo = mid;
+  }
+  double f = (x - xs[lo]) / (xs[hi] - xs[lo]);
+  return ys[lo] + f * (ys[hi] - ys[lo]);
+}
+
+double sim_arc_s(const sim_arc_table *a, double u) { return arc_lookup(a->u, a->s, u); }
+double sim_arc_u(const sim_arc_table *a, double s) { return arc_lookup(a->s, a->u, s); }

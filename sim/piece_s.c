@@ -19,7 +19,6 @@
 #define BOUNDARY_SAMPLES 2000      /* coarse search for the nearest bottom-curve point */
 #define SIDE_SAMPLES 256           /* samples checking that the outward side does not flip */
 #define PLAN_END_MARGIN_MM 10.0    /* no measuring point closer to the strip ends (along the bottom curve) */
-#define PLAN_ARC_SAMPLES 4096      /* arc-length table of the plan */
 
 static const double boundary_v[3] = {0.2, 0.5, 0.8};
 static const double interior_v[5] = {0.35, 0.65, 0.2, 0.8, 0.5};
@@ -351,45 +350,6 @@ int sim_piece_s_parse(sim_piece *pc, const char *json, const char *name, dyn_err
 
 /* ---- the default measuring plan ------------------------------------------ */
 
-typedef struct arc_table {
-  double u[PLAN_ARC_SAMPLES + 1], s[PLAN_ARC_SAMPLES + 1];
-} arc_table;
-
-/* Arc length of the bottom curve by chords of a dense polygon (relative
- * error ~ (h kappa)^2 / 24, far below what the plan needs). */
-static void build_arc(const sim_surface *sf, arc_table *a) {
-  sim_vec3 prev = {0, 0, 0};
-  for (int i = 0; i <= PLAN_ARC_SAMPLES; i++) {
-    a->u[i] = sf->u0 + (sf->u1 - sf->u0) * i / PLAN_ARC_SAMPLES;
-    sim_vec3 p;
-    sim_curve_eval(&sf->bottom, a->u[i], &p, NULL, NULL);
-    a->s[i] = i ? a->s[i - 1] + sim_v3_norm(sim_v3_sub(p, prev)) : 0;
-    prev = p;
-  }
-}
-
-static double arc_s(const arc_table *a, double u) {
-  int lo = 0, hi = PLAN_ARC_SAMPLES;
-  while (hi - lo > 1) {
-    int mid = (lo + hi) / 2;
-    if (u < a->u[mid]) hi = mid;
-    else lo = mid;
-  }
-  double f = (u - a->u[lo]) / (a->u[hi] - a->u[lo]);
-  return a->s[lo] + f * (a->s[hi] - a->s[lo]);
-}
-
-static double arc_u(const arc_table *a, double s) {
-  int lo = 0, hi = PLAN_ARC_SAMPLES;
-  while (hi - lo > 1) {
-    int mid = (lo + hi) / 2;
-    if (s < a->s[mid]) hi = mid;
-    else lo = mid;
-  }
-  double f = (s - a->s[lo]) / (a->s[hi] - a->s[lo]);
-  return a->u[lo] + f * (a->u[hi] - a->u[lo]);
-}
-
 /* Points per zone: 2 each, the rest in proportion to the usable length by
  * largest remainders (ties to the earlier zone). */
 static void zone_counts(int nz, const double *len, int extra, int *cnt) {
@@ -423,11 +383,11 @@ static void put_point(const sim_piece *pc, int s, int index, int zone, double u,
 }
 
 /* Zone usable arc-length intervals [a[z], b[z]] of surface s. */
-static int usable(const sim_piece *pc, int s, const arc_table *at, double *a, double *b, double *len, dyn_err *err) {
+static int usable(const sim_piece *pc, int s, const sim_arc_table *at, double *a, double *b, double *len, dyn_err *err) {
   int nz = pc->nzones;
   for (int z = 0; z < nz; z++) {
-    a[z] = arc_s(at, pc->zone_u[s][z]);
-    b[z] = arc_s(at, pc->zone_u[s][z + 1]);
+    a[z] = sim_arc_s(at, pc->zone_u[s][z]);
+    b[z] = sim_arc_s(at, pc->zone_u[s][z + 1]);
   }
   a[0] += PLAN_END_MARGIN_MM * MM;
   b[nz - 1] -= PLAN_END_MARGIN_MM * MM;
@@ -442,17 +402,17 @@ static int usable(const sim_piece *pc, int s, const arc_table *at, double *a, do
   return DYN_OK;
 }
 
-static int plan_surface(const sim_piece *pc, int s, int n, arc_table *at, sim_mpoint *out, dyn_err *err) {
+static int plan_surface(const sim_piece *pc, int s, int n, sim_arc_table *at, sim_mpoint *out, dyn_err *err) {
   int nz = pc->nzones, cnt[SIM_MAX_ZONES];
   double a[SIM_MAX_ZONES] = {0}, b[SIM_MAX_ZONES] = {0}, len[SIM_MAX_ZONES] = {0};
-  build_arc(&pc->surf[s], at);
+  sim_arc_build(&pc->surf[s], at);
   int rc = usable(pc, s, at, a, b, len, err);
   if (rc) return rc;
   zone_counts(nz, len, n - 3 * (nz - 1) - 2 * nz, cnt);
   int k = 0, ic = 0;
   for (int z = 0; z < nz; z++) {
     for (int j = 0; j < cnt[z]; j++, ic++) {
-      double u = arc_u(at, a[z] + (j + 0.5) / cnt[z] * len[z]);
+      double u = sim_arc_u(at, a[z] + (j + 0.5) / cnt[z] * len[z]);
       put_point(pc, s, k + 1, z, u, interior_v[ic % 5], &out[k]);
       k++;
     }
@@ -472,7 +432,7 @@ int sim_piece_s_plan(sim_piece *pc, int n, dyn_err *err) {
                        "%d boundaries x 3 heights + 2 points in each of %d zones)",
                        n, nmin, pc->nzones - 1, pc->nzones);
   sim_mpoint *pts = malloc((size_t)n * (size_t)pc->nsurf * sizeof *pts);
-  arc_table *at = malloc(sizeof *at);
+  sim_arc_table *at = malloc(sizeof *at);
   if (!pts || !at) {
     free(pts);
     free(at);

@@ -78,6 +78,18 @@ int sim_piece_zone_of(const sim_piece *pc, int surface, double u);
  * distance along the outward normal (positive outside the material). */
 int sim_piece_project(const sim_piece *pc, sim_vec3 p, int *surface, double *u, double *v, double *dist);
 
+/* Arc length of a surface's bottom curve, tabulated by chords of a dense
+ * polygon (relative error ~ (h kappa)^2 / 24, far below what measuring
+ * plans need): the default plan and the plan design place points by it. */
+#define SIM_ARC_SAMPLES 4096
+typedef struct sim_arc_table {
+  double u[SIM_ARC_SAMPLES + 1], s[SIM_ARC_SAMPLES + 1];
+} sim_arc_table;
+void sim_arc_build(const sim_surface *sf, sim_arc_table *a);
+/* Arc length at parameter u, and parameter at arc length s (linear in the table). */
+double sim_arc_s(const sim_arc_table *a, double u);
+double sim_arc_u(const sim_arc_table *a, double s);
+
 /* Looks a zone up by name; -1 if unknown. */
 int sim_piece_zone_index(const sim_piece *pc, const char *name);
 
