@@ -186,6 +186,7 @@ int termination_of(ceres::TerminationType t) {
 
 struct solve_result {
   int termination = IDENT_LSQ_NOT_RUN;
+  std::string status = "NOT_RUN"; // Ceres' TerminationType name
   std::string message;
   int iterations = 0;
   double initial_cost = 0, final_cost = 0;
@@ -222,6 +223,7 @@ solve_result run_solve(ident_lsq *p, const ident_lsq_options *o, double *x, cons
   ceres::Solve(so, &pb, &sum);
   solve_result r;
   r.termination = termination_of(sum.termination_type);
+  r.status = ceres::TerminationTypeToString(sum.termination_type);
   r.message = sum.message;
   r.iterations = sum.num_successful_steps + sum.num_unsuccessful_steps;
   r.initial_cost = sum.initial_cost;
@@ -318,9 +320,11 @@ int solve_impl(ident_lsq *p, const ident_lsq_options *o, double *x, ident_lsq_su
     if (!evaluate_at(p, x1.data(), o->loss, o->loss_scale, &cost, nullptr, nullptr)) {
       r1.termination = IDENT_LSQ_FAILURE;
       r1.message = "residual evaluation failed at the start";
+      r1.status = "USER_FAILURE";
     } else {
       r1.termination = IDENT_LSQ_CONVERGENCE;
       r1.message = "all parameters held: nothing to solve";
+      r1.status = "CONVERGENCE";
       r1.initial_cost = r1.final_cost = cost;
     }
   } else {
@@ -355,6 +359,7 @@ int solve_impl(ident_lsq *p, const ident_lsq_options *o, double *x, ident_lsq_su
   p->solved = true;
   s->termination = kept.termination;
   copy_message(s->message, sizeof s->message, kept.message);
+  copy_message(s->solver_status, sizeof s->solver_status, kept.status);
   s->final_cost = kept.termination == IDENT_LSQ_FAILURE ? r1.initial_cost : kept.final_cost;
   for (int j = 0; j < p->n; j++) s->n_at_bound += p->bound_state[j] != 0;
   if (s->n_at_bound > 0 && kept.termination != IDENT_LSQ_FAILURE) s->n_kkt_wrong = count_kkt_wrong(p, x, o);
@@ -363,8 +368,9 @@ int solve_impl(ident_lsq *p, const ident_lsq_options *o, double *x, ident_lsq_su
   s->residual_calls = p->cache.residual_calls;
   s->wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   if (kept.termination == IDENT_LSQ_CONVERGENCE) return DYN_OK;
-  return dyn_err_set(err, DYN_ESOLVER, "ident_lsq_solve: %s after %d iterations: %s",
-                     ident_lsq_termination_name(kept.termination), s->iterations, s->message);
+  return dyn_err_set(err, kept.termination == IDENT_LSQ_MAX_ITERATIONS ? DYN_ENOCONV : DYN_ESOLVER,
+                     "ident_lsq_solve: Ceres %s after %d iterations: %s (%s)", s->solver_status, s->iterations,
+                     s->message, ident_lsq_hint(kept.termination));
 }
 
 int check_cov_options(const ident_lsq_cov_options *o, dyn_err *err) {
@@ -497,6 +503,20 @@ void ident_lsq_cov_options_init(ident_lsq_cov_options *o) {
   o->null_tol = IDENT_LSQ_COV_NULL_TOL_DEFAULT;
 }
 
+const char *ident_lsq_hint(int t) {
+  switch (t) {
+    case IDENT_LSQ_CONVERGENCE: return "";
+    case IDENT_LSQ_MAX_ITERATIONS:
+      return "x is the best point found; raise the iteration limit or start closer to the solution (e.g. the CE "
+             "start)";
+    case IDENT_LSQ_FAILURE:
+      return "the residuals could not be evaluated at the start or the linear algebra failed; check that the "
+             "start is inside the model's valid range and the residuals are finite";
+    case IDENT_LSQ_NOT_RUN: return "no solve has run";
+    default: return "";
+  }
+}
+
 const char *ident_lsq_termination_name(int t) {
   switch (t) {
     case IDENT_LSQ_CONVERGENCE: return "convergence";
@@ -563,6 +583,7 @@ int ident_lsq_solve(ident_lsq *p, const ident_lsq_options *o, double *x, ident_l
   if (!s) s = &local;
   std::memset(s, 0, sizeof *s);
   s->termination = IDENT_LSQ_NOT_RUN;
+  std::snprintf(s->solver_status, sizeof s->solver_status, "NOT_RUN");
   if (!p || !x) return dyn_err_set(err, DYN_EINVAL, "ident_lsq_solve: %s is NULL", p ? "x" : "handle");
   ident_lsq_options def;
   if (!o) {

@@ -10,27 +10,26 @@
 
 #include <omp.h>
 
-#include "sim/contour.h"
-#include "sim/feed.h"
-#include "sim/servo.h"
-#include "sim/toolpath.h"
+#include "sim/simulate.h"
 
 /* ---- the forward simulation -------------------------------------------- */
 
+/* The piece and tool path of the controller machine, prepared once
+ * (sim_prepare with post_kin = its kinematics); sim_run_prepared is
+ * thread-safe on it and caches the feed plans per set of axis limits. */
 struct ident_sim_ctx {
-  sim_piece pc;
-  sim_toolpath tp;
-  int have_tp;
+  sim_prepared *prep;
 };
 
 int ident_sim_ctx_create(const sim_machine *ctl, ident_sim_ctx **out, dyn_err *err) {
   *out = NULL;
   ident_sim_ctx *c = calloc(1, sizeof *c);
   if (!c) return dyn_err_set(err, DYN_ENOMEM, "identify: out of memory");
-  int rc = sim_piece_build(ctl, SIM_PIECE_S, &c->pc, err);
-  if (!rc) rc = sim_toolpath_build(ctl, &c->pc, &c->tp, err);
-  if (!rc) c->have_tp = 1;
-  if (rc) {
+  sim_run_opts ro;
+  sim_run_opts_init(&ro);
+  ro.post_kin = &ctl->kin;
+  c->prep = sim_prepare(ctl, &ro, err);
+  if (!c->prep) {
     ident_sim_ctx_free(&c);
     return dyn_err_prefix(err, "identify: tool path of the nominal machine");
   }
@@ -38,34 +37,26 @@ int ident_sim_ctx_create(const sim_machine *ctl, ident_sim_ctx **out, dyn_err *e
   return DYN_OK;
 }
 
-const sim_piece *ident_sim_ctx_piece(const ident_sim_ctx *c) { return &c->pc; }
+const sim_piece *ident_sim_ctx_piece(const ident_sim_ctx *c) { return sim_prepared_piece(c->prep); }
 
 void ident_sim_ctx_free(ident_sim_ctx **c) {
   if (!c || !*c) return;
-  if ((*c)->have_tp) sim_toolpath_free(&(*c)->tp);
-  sim_piece_free(&(*c)->pc);
+  sim_prepared_free(&(*c)->prep);
   free(*c);
   *c = NULL;
 }
 
-/* sim_run's pipeline (sim/simulate.c) with the tool path prebuilt from the
- * controller machine and the cut through act's kinematics. */
+/* sim_run_prepared of act on the controller's prepared piece: tool path and
+ * feed planning's inverse kinematics of the controller, axes and the cut's
+ * forward kinematics of act. */
 int ident_forward_sim(void *ctx, const sim_machine *ctl, const sim_machine *act, double *dev, dyn_err *err) {
-  (void)ctl; /* its piece and tool path are in ctx */
+  (void)ctl; /* its piece, tool path and kinematics are in ctx */
   const ident_sim_ctx *c = ctx;
-  memset(dev, 0, (size_t)c->pc.npts * sizeof *dev);
-  for (int p = 0; p < c->tp.npass; p++) {
-    const sim_path *path = &c->tp.pass[p];
-    sim_traj cmd = {0}, set = {0}, mot = {0};
-    int rc = sim_feed_plan(act, path, act->proc.feed, act->ctl.ipo_cycle, &cmd, err);
-    if (!rc) rc = sim_servo_follow(act, &cmd, NULL, &set, &mot, err);
-    if (!rc) rc = sim_contour_eval(act, &c->pc, path, &mot, NULL, dev, err);
-    sim_traj_free(&cmd);
-    sim_traj_free(&set);
-    sim_traj_free(&mot);
-    if (rc) return dyn_err_prefix(err, "pass %d", p + 1);
-  }
-  return DYN_OK;
+  sim_result r;
+  int rc = sim_run_prepared(c->prep, act, &r, err);
+  if (!rc) memcpy(dev, r.dev, (size_t)r.piece.npts * sizeof *dev);
+  sim_result_free(&r);
+  return rc;
 }
 
 /* ---- the model ----------------------------------------------------------- */
@@ -175,9 +166,9 @@ int ident_model_create(const sim_machine *m, const ident_set *s, const sim_piece
     rc = ident_sim_ctx_create(m, &mod->own, err);
     mod->fwd = ident_forward_sim;
     mod->fctx = mod->own;
-    if (!rc && mod->own->pc.npts != pc->npts)
+    if (!rc && ident_sim_ctx_piece(mod->own)->npts != pc->npts)
       rc = dyn_err_set(err, DYN_EINVAL, "identify: plan of %d points, machine's piece has %d", pc->npts,
-                       mod->own->pc.npts);
+                       ident_sim_ctx_piece(mod->own)->npts);
   }
   if (!rc) rc = alloc_work(mod, err);
   if (rc) {

@@ -71,9 +71,12 @@ int ident_ce_start(const ident_set *s, const sim_piece *pc, const sim_sens_table
 /* ---- one solve ----------------------------------------------------------- */
 
 typedef struct solve_out {
-  int rc;          /* DYN_OK converged, DYN_ESOLVER not (x is the best point), other: failure */
+  int rc;          /* DYN_OK converged, DYN_ENOCONV / DYN_ESOLVER not (x usable: best point or start),
+                      other: failure */
   int status;
   char text[320];
+  char solver_status[40];
+  const char *hint;
   int iterations;
   double cost;     /* 1/2 |r|^2 including priors */
 } solve_out;
@@ -101,10 +104,12 @@ static void solve_ceres(ident_model *mod, const ident_set *s, const ident_opts *
   int mc = m + ident_model_ncoupled(mod);
   so->rc = ident_lsq_create(n, mc + n, ident_model_residual_prior, ident_model_jacobian_prior, mod, &p, err);
   if (!so->rc) so->rc = ident_lsq_set_bounds(p, lo, hi, err);
-  if (!so->rc || so->rc == DYN_ESOLVER) {
-    if (!so->rc) so->rc = ident_lsq_solve(p, &lo_opts, x, &sum, err);
+  if (!so->rc) {
+    so->rc = ident_lsq_solve(p, &lo_opts, x, &sum, err);
     so->status = sum.termination;
     snprintf(so->text, sizeof so->text, "%s: %s", ident_lsq_termination_name(sum.termination), sum.message);
+    snprintf(so->solver_status, sizeof so->solver_status, "%s", sum.solver_status);
+    so->hint = ident_lsq_hint(sum.termination);
     so->iterations = sum.iterations;
     so->cost = sum.final_cost;
   }
@@ -122,7 +127,10 @@ static void solve_ipopt(ident_model *mod, const ident_set *s, const ident_opts *
   so->rc = ident_map_create(n, mc, ident_model_residual_coupled, ident_model_jacobian_coupled, mod, x0, sd, 1e-6, lo,
                             hi, &map, err);
   if (so->rc) return;
-  ident_nlp_problem pr = {.n = n, .m = 0, .x_lo = lo, .x_hi = hi, .obj = ident_map_objective, .obj_user = map};
+  /* Gauss-Newton Hessian from the same forward-difference Jacobian as the
+   * gradient (docs/solvers.md): Newton-like steps, few iterations. */
+  ident_nlp_problem pr = {.n = n, .m = 0, .x_lo = lo, .x_hi = hi, .obj = ident_map_objective, .obj_user = map,
+                          .hess = ident_map_hessian, .hess_user = map};
   ident_nlp_options no;
   ident_nlp_options_init(&no);
   no.tol = 1e-6;
@@ -132,6 +140,8 @@ static void solve_ipopt(ident_model *mod, const ident_set *s, const ident_opts *
   so->rc = ident_nlp_solve(&pr, &no, x, &res, NULL, NULL, NULL, err);
   so->status = res.status;
   snprintf(so->text, sizeof so->text, "%s: %s", ident_nlp_status_name(res.status), res.text);
+  snprintf(so->solver_status, sizeof so->solver_status, "%s", res.ipopt_name);
+  so->hint = ident_nlp_hint(res.status);
   so->iterations = res.iterations;
   so->cost = res.objective;
   ident_map_free(&map);
@@ -207,6 +217,12 @@ static void fill_estimates(const ident_set *s, const ident_opts *o, const double
 
 /* ---- the driver ---------------------------------------------------------- */
 
+/* A solve whose x is a result: converged, stopped at the limit, or a solver
+ * failure with its status (Ipopt's last iterate, Ceres' start). */
+static int usable(const solve_out *so) {
+  return so->rc == DYN_OK || so->rc == DYN_ENOCONV || so->rc == DYN_ESOLVER;
+}
+
 /* Solves from every start with the current sigma; x gets the best result. */
 static int multistart(ident_model *mod, const ident_set *s, const ident_opts *o, double *x, solve_out *best,
                       int *kept, int *nstarts, dyn_err *err) {
@@ -221,7 +237,7 @@ static int multistart(ident_model *mod, const ident_set *s, const ident_opts *o,
     dyn_err_clear(&ek);
     solve_one(mod, s, o, xs, &so, &ek);
     (*nstarts)++;
-    if (so.rc && so.rc != DYN_ESOLVER) {
+    if (!usable(&so)) {
       if (!have) e1 = ek;
       continue;
     }
@@ -267,7 +283,7 @@ int ident_solve(ident_model *mod, const ident_opts *o, ident_result *r, dyn_err 
     if ((rc = data_rms(mod, x, &rms))) return dyn_err_set(err, rc, "identify: residual at the solution");
     ident_model_set_sigma(mod, fmax(o->noise_floor, rms));
     solve_one(mod, s, o, x, &best, err);
-    if (best.rc && best.rc != DYN_ESOLVER) return best.rc;
+    if (!usable(&best)) return best.rc;
     iterations += best.iterations;
     r->sigma_estimated = 1;
   }
@@ -279,6 +295,9 @@ int ident_solve(ident_model *mod, const ident_opts *o, ident_result *r, dyn_err 
   r->converged = best.rc == DYN_OK;
   r->status = best.status;
   snprintf(r->status_text, sizeof r->status_text, "%s", best.text);
+  r->solver_code = best.rc;
+  snprintf(r->solver_status, sizeof r->solver_status, "%s", best.solver_status);
+  snprintf(r->hint, sizeof r->hint, "%s", best.hint ? best.hint : "");
   r->iterations = iterations;
   r->rms_um = rms * 1e6;
   r->cost = best.cost;

@@ -48,6 +48,56 @@ const char *ident_nlp_status_name(int status) {
   }
 }
 
+const char *ident_nlp_hint(int status) {
+  switch (status) {
+    case IDENT_NLP_SOLVED:
+    case IDENT_NLP_ACCEPTABLE: return "";
+    case IDENT_NLP_INFEASIBLE:
+      return "no point satisfies the constraints near the start: check the constraint sides and bounds, or start "
+             "from a feasible point";
+    case IDENT_NLP_MAX_ITERATIONS:
+      return "x is the last iterate; raise the iteration limit, supply a Hessian, or start closer to the solution";
+    case IDENT_NLP_STEP_FAILURE:
+      return "the line search or restoration phase failed, often from inexact derivatives or a nonsmooth "
+             "objective: check the gradient (finite-difference step), or loosen tol";
+    case IDENT_NLP_DIVERGING: return "the objective seems unbounded below: add bounds or priors";
+    case IDENT_NLP_EVAL_ERROR:
+      return "a callback failed or returned NaN/Inf at a trial point: keep the model valid inside the bounds";
+    case IDENT_NLP_INVALID_PROBLEM:
+      return "the problem is ill-posed: more equality constraints than free variables, or a bound or option "
+             "Ipopt rejects";
+    case IDENT_NLP_INTERNAL_ERROR: return "an Ipopt exception or out of memory: report it with the problem";
+    default: return "";
+  }
+}
+
+int ident_nlp_status_code(int status) {
+  switch (status) {
+    case IDENT_NLP_SOLVED:
+    case IDENT_NLP_ACCEPTABLE: return DYN_OK;
+    case IDENT_NLP_MAX_ITERATIONS: return DYN_ENOCONV;
+    case IDENT_NLP_INVALID_PROBLEM: return DYN_EINVAL;
+    default: return DYN_ESOLVER;
+  }
+}
+
+/* The enumerator name of an Ipopt ApplicationReturnStatus. */
+static const char *ipopt_enum_name(enum ApplicationReturnStatus s) {
+  switch (s) {
+#define IPOPT_NAME(x) \
+  case x: return #x;
+    IPOPT_NAME(Solve_Succeeded) IPOPT_NAME(Solved_To_Acceptable_Level) IPOPT_NAME(Infeasible_Problem_Detected)
+    IPOPT_NAME(Search_Direction_Becomes_Too_Small) IPOPT_NAME(Diverging_Iterates) IPOPT_NAME(User_Requested_Stop)
+    IPOPT_NAME(Feasible_Point_Found) IPOPT_NAME(Maximum_Iterations_Exceeded) IPOPT_NAME(Restoration_Failed)
+    IPOPT_NAME(Error_In_Step_Computation) IPOPT_NAME(Maximum_CpuTime_Exceeded)
+    IPOPT_NAME(Not_Enough_Degrees_Of_Freedom) IPOPT_NAME(Invalid_Problem_Definition) IPOPT_NAME(Invalid_Option)
+    IPOPT_NAME(Invalid_Number_Detected) IPOPT_NAME(Unrecoverable_Exception) IPOPT_NAME(NonIpopt_Exception_Thrown)
+    IPOPT_NAME(Insufficient_Memory) IPOPT_NAME(Internal_Error)
+#undef IPOPT_NAME
+  }
+  return "unknown";
+}
+
 /* Ipopt's own EXIT texts (IpoptApplication), and our status for each. */
 static int map_status(enum ApplicationReturnStatus s, const char **text) {
   switch (s) {
@@ -131,12 +181,23 @@ static Bool cb_jac_g(Index n, Number *x, Bool new_x, Index m, Index nele, Index 
   return TRUE;
 }
 
-/* Never called with hessian_approximation = limited-memory. */
+/* The caller's Hessian (problem.hess): dense lower triangle, element
+ * k = i (i + 1) / 2 + j is (row i, column j <= i). Ipopt calls it only when
+ * the problem has one (hessian_approximation exact). */
 static Bool cb_h(Index n, Number *x, Bool new_x, Number obj_factor, Index m, Number *lambda, Bool new_lambda,
                  Index nele, Index *irow, Index *jcol, Number *values, UserDataPtr u) {
-  (void)n, (void)x, (void)new_x, (void)obj_factor, (void)m, (void)lambda, (void)new_lambda, (void)nele;
-  (void)irow, (void)jcol, (void)values, (void)u;
-  return FALSE;
+  (void)new_x, (void)new_lambda, (void)nele;
+  const nlp_ctx *c = u;
+  if (!c->p->hess) return FALSE;
+  if (!values) {
+    for (int i = 0, k = 0; i < n; i++)
+      for (int j = 0; j <= i; j++, k++) irow[k] = i, jcol[k] = j;
+    return TRUE;
+  }
+  if (c->p->hess(c->p->hess_user, x, obj_factor, m > 0 ? lambda : NULL, values) != 0) return FALSE;
+  for (int k = 0; k < n * (n + 1) / 2; k++)
+    if (!isfinite(values[k])) return FALSE;
+  return TRUE;
 }
 
 static Bool cb_iter(Index alg_mod, Index iter, Number obj, Number inf_pr, Number inf_du, Number mu, Number d_norm,
@@ -192,8 +253,9 @@ static double clamp_inf(double v) {
   return v;
 }
 
-/* Silent, MUMPS, quasi-Newton Hessian. Returns 0 when every option took. */
-static int set_options(IpoptProblem ip, const ident_nlp_options *o) {
+/* Silent, MUMPS; the caller's Hessian or quasi-Newton. Returns 0 when every
+ * option took. */
+static int set_options(IpoptProblem ip, const ident_nlp_options *o, int exact) {
   int ok = 1;
   /* Ipopt would otherwise read ./ipopt.opt, which can turn output back on. */
   ok &= AddIpoptStrOption(ip, "option_file_name", "");
@@ -201,8 +263,8 @@ static int set_options(IpoptProblem ip, const ident_nlp_options *o) {
   ok &= AddIpoptStrOption(ip, "sb", "yes");
   ok &= AddIpoptStrOption(ip, "print_user_options", "no");
   ok &= AddIpoptStrOption(ip, "linear_solver", "mumps");
-  ok &= AddIpoptStrOption(ip, "hessian_approximation", "limited-memory");
-  ok &= AddIpoptIntOption(ip, "limited_memory_max_history", o->lbfgs_memory);
+  ok &= AddIpoptStrOption(ip, "hessian_approximation", exact ? "exact" : "limited-memory");
+  if (!exact) ok &= AddIpoptIntOption(ip, "limited_memory_max_history", o->lbfgs_memory);
   ok &= AddIpoptNumOption(ip, "tol", o->tol);
   ok &= AddIpoptIntOption(ip, "max_iter", o->max_iter);
   ok &= AddIpoptStrOption(ip, "honor_original_bounds", "yes");
@@ -231,10 +293,11 @@ static int solve_locked(const ident_nlp_problem *p, const ident_nlp_options *o, 
     gl[i] = clamp_inf(p->g_lo ? p->g_lo[i] : -INFINITY);
     gu[i] = clamp_inf(p->g_hi ? p->g_hi[i] : INFINITY);
   }
-  IpoptProblem ip = CreateIpoptProblem(p->n, xl, xu, p->m, gl, gu, p->m * p->n, 0, 0, cb_f, cb_g, cb_grad_f,
+  int nele_h = p->hess ? p->n * (p->n + 1) / 2 : 0;
+  IpoptProblem ip = CreateIpoptProblem(p->n, xl, xu, p->m, gl, gu, p->m * p->n, nele_h, 0, cb_f, cb_g, cb_grad_f,
                                        cb_jac_g, cb_h);
   if (!ip) return dyn_err_set(err, DYN_ESOLVER, "ident_nlp_solve: Ipopt refused to create the problem");
-  if (set_options(ip, o) != 0 || !SetIntermediateCallback(ip, cb_iter)) {
+  if (set_options(ip, o, p->hess != NULL) != 0 || !SetIntermediateCallback(ip, cb_iter)) {
     FreeIpoptProblem(ip);
     return dyn_err_set(err, DYN_EINTERNAL, "ident_nlp_solve: Ipopt rejected one of the fixed options");
   }
@@ -251,14 +314,16 @@ static int solve_locked(const ident_nlp_problem *p, const ident_nlp_options *o, 
   const char *text;
   res->status = map_status(st, &text);
   res->ipopt_status = (int)st;
+  snprintf(res->ipopt_name, sizeof res->ipopt_name, "%s", ipopt_enum_name(st));
   snprintf(res->text, sizeof res->text, "%s", text);
   res->iterations = c->last_iter;
   res->objective = obj;
   res->constr_viol = violation(p, c, x);
   free(c);
-  if (res->status == IDENT_NLP_SOLVED || res->status == IDENT_NLP_ACCEPTABLE) return DYN_OK;
-  return dyn_err_set(err, DYN_ESOLVER, "ident_nlp_solve: Ipopt stopped after %d iterations: %s (%s)", res->iterations,
-                     text, ident_nlp_status_name(res->status));
+  int code = ident_nlp_status_code(res->status);
+  if (code == DYN_OK) return DYN_OK;
+  return dyn_err_set(err, code, "ident_nlp_solve: Ipopt %s after %d iterations: %s (%s)", res->ipopt_name,
+                     res->iterations, text, ident_nlp_hint(res->status));
 }
 
 int ident_nlp_solve(const ident_nlp_problem *p, const ident_nlp_options *o, double *x, ident_nlp_result *res,
@@ -294,6 +359,8 @@ struct ident_map {
   double *x0, *inv_s2;  /* inv_s2[j] = 1 / s_j^2, 0 without a prior */
   double *lo, *hi;
   double *r, *J, *work; /* m, m*n, n + 3m */
+  double *jx;           /* n: x of the Jacobian in J */
+  int j_valid;
 };
 
 void ident_map_free(ident_map **map) {
@@ -306,6 +373,7 @@ void ident_map_free(ident_map **map) {
   free(q->r);
   free(q->J);
   free(q->work);
+  free(q->jx);
   free(q);
   *map = NULL;
 }
@@ -348,7 +416,8 @@ int ident_map_create(int n, int m, ident_residual_fn res, ident_jacobian_fn jac,
   q->r = malloc(sizeof(double) * (size_t)m);
   q->J = malloc(sizeof(double) * (size_t)m * (size_t)n);
   q->work = malloc(sizeof(double) * ((size_t)n + 3 * (size_t)m));
-  if (!q->x0 || !q->inv_s2 || !q->lo || !q->hi || !q->r || !q->J || !q->work) {
+  q->jx = malloc(sizeof(double) * (size_t)n);
+  if (!q->x0 || !q->inv_s2 || !q->lo || !q->hi || !q->r || !q->J || !q->work || !q->jx) {
     ident_map_free(&q);
     return dyn_err_set(err, DYN_ENOMEM, "ident_map_create: out of memory");
   }
@@ -364,6 +433,19 @@ int ident_map_create(int n, int m, ident_residual_fn res, ident_jacobian_fn jac,
   return DYN_OK;
 }
 
+/* The Jacobian at x into q->J (kept for the Hessian at the same x). */
+static int map_jacobian(ident_map *q, const double *x) {
+  const int n = q->n, m = q->m;
+  if (q->j_valid && memcmp(q->jx, x, sizeof(double) * (size_t)n) == 0) return 0;
+  q->j_valid = 0;
+  int rc = q->jac ? q->jac(q->user, x, q->J)
+                  : ident_fd_jacobian(q->res, q->user, n, m, x, q->lo, q->hi, q->fd_rel_step, 0, n, q->J, q->work, NULL);
+  if (rc != 0) return -1;
+  memcpy(q->jx, x, sizeof(double) * (size_t)n);
+  q->j_valid = 1;
+  return 0;
+}
+
 int ident_map_objective(void *map, const double *x, double *f, double *grad) {
   ident_map *q = map;
   const int n = q->n, m = q->m;
@@ -373,13 +455,25 @@ int ident_map_objective(void *map, const double *x, double *f, double *grad) {
   for (int j = 0; j < n; j++) acc += (x[j] - q->x0[j]) * (x[j] - q->x0[j]) * q->inv_s2[j];
   *f = 0.5 * acc;
   if (!grad) return 0;
-  int rc = q->jac ? q->jac(q->user, x, q->J)
-                  : ident_fd_jacobian(q->res, q->user, n, m, x, q->lo, q->hi, q->fd_rel_step, 0, n, q->J, q->work, NULL);
-  if (rc != 0) return -1;
+  if (map_jacobian(q, x) != 0) return -1;
   for (int j = 0; j < n; j++) grad[j] = (x[j] - q->x0[j]) * q->inv_s2[j];
   for (int i = 0; i < m; i++) {
     const double *row = q->J + (size_t)i * (size_t)n;
     for (int j = 0; j < n; j++) grad[j] += row[j] * q->r[i];
   }
+  return 0;
+}
+
+int ident_map_hessian(void *map, const double *x, double obj_factor, const double *lambda, double *H) {
+  (void)lambda;
+  ident_map *q = map;
+  const int n = q->n, m = q->m;
+  if (map_jacobian(q, x) != 0) return -1;
+  for (int i = 0, k = 0; i < n; i++)
+    for (int j = 0; j <= i; j++, k++) {
+      double acc = i == j ? q->inv_s2[i] : 0;
+      for (int r = 0; r < m; r++) acc += q->J[(size_t)r * n + i] * q->J[(size_t)r * n + j];
+      H[k] = obj_factor * acc;
+    }
   return 0;
 }

@@ -56,7 +56,9 @@ typedef struct plan {
 
 struct sim_prepared {
   sim_run_opts opts;
-  sim_machine geo;      /* the machine it was prepared from (its geometry fields are the key) */
+  sim_machine geo;      /* the machine it was prepared from (its geometry fields are the key), with
+                           opts.post_kin's kinematics when given */
+  int post_kin;         /* 1: opts.post_kin was given; run machines may have other kinematics */
   sim_piece piece;
   sim_toolpath tp;      /* S piece, cone (circle: per plan) */
   omp_lock_t lock;      /* guards nplans and the plans[] slots */
@@ -76,10 +78,11 @@ static int kin_equal(const sim_kinematics *a, const sim_kinematics *b) {
          bits_equal(a->b_tilt_z, b->b_tilt_z);
 }
 
-/* Which geometry group of m differs from the prepared machine g (NULL: none). */
-static const char *geometry_diff(const sim_machine *g, const sim_machine *m) {
+/* Which geometry group of m differs from the prepared machine g (NULL:
+ * none); the kinematics only when kin is 1. */
+static const char *geometry_diff(const sim_machine *g, const sim_machine *m, int kin) {
   if (strcmp(g->source, m->source)) return "case source";
-  if (!kin_equal(&g->kin, &m->kin)) return "kinematics";
+  if (kin && !kin_equal(&g->kin, &m->kin)) return "kinematics";
   if (!bits_equal(g->proc.cutter_diameter, m->proc.cutter_diameter) ||
       !bits_equal(g->proc.flute_length, m->proc.flute_length))
     return "process cutter_diameter / flute_length";
@@ -121,8 +124,13 @@ static void plan_free(plan *e) {
 }
 
 /* Plans every pass for m and cuts it with ideal axes (the setpoints: the
- * commands fine-interpolated exactly as the servo model does). */
-static int plan_fill(const sim_prepared *p, const sim_machine *m, plan *e, dyn_err *err) {
+ * commands fine-interpolated exactly as the servo model does). The inverse
+ * kinematics of the planning and the ideal cut are the prepared machine's
+ * (the post-processor's; m's own without post_kin, checked equal). */
+static int plan_fill(const sim_prepared *p, const sim_machine *run, plan *e, dyn_err *err) {
+  sim_machine pm = *run;
+  pm.kin = p->geo.kin;
+  const sim_machine *m = &pm;
   const sim_toolpath *tp = &p->tp;
   int rc = DYN_OK;
   if (p->piece.kind == SIM_PIECE_CIRCLE) {
@@ -227,6 +235,12 @@ static int prepare(const sim_machine *m, const sim_run_opts *o, sim_prepared **o
   if (o) p->opts = *o;
   else sim_run_opts_init(&p->opts);
   p->geo = *m;
+  if (p->opts.post_kin) {
+    p->geo.kin = *p->opts.post_kin;
+    p->post_kin = 1;
+  }
+  p->opts.post_kin = NULL; /* copied into geo */
+  m = &p->geo;
   omp_init_lock(&p->lock);
   int rc = sim_piece_build(m, p->opts.piece, &p->piece, err);
   if (!rc && p->opts.plan) rc = install_plan(&p->piece, p->opts.plan, p->opts.plan_npts, err);
@@ -262,7 +276,7 @@ const sim_piece *sim_prepared_piece(const sim_prepared *p) { return p ? &p->piec
 
 static int check_machine(const sim_prepared *p, const sim_machine *m, dyn_err *err) {
   if (!p || !m) return dyn_err_set(err, DYN_EINVAL, "simulation: missing prepared object or machine");
-  const char *diff = geometry_diff(&p->geo, m);
+  const char *diff = geometry_diff(&p->geo, m, !p->post_kin);
   if (diff)
     return dyn_err_set(err, DYN_EINVAL,
                        "simulation: the machine's %s differs from the one the piece and tool path were prepared "
@@ -341,6 +355,21 @@ static int cut_passes(const sim_prepared *p, const sim_machine *m, const plan *e
   return DYN_OK;
 }
 
+/* geom of a run machine whose kinematics differ from the post-processor's:
+ * the setpoints (ideal axes) cut through the run machine's kinematics. */
+static int cut_geom(const sim_prepared *p, const sim_machine *m, const plan *e, sim_result *r, dyn_err *err) {
+  const sim_toolpath *tp = p->piece.kind == SIM_PIECE_CIRCLE ? &e->tp : &p->tp;
+  memset(r->geom, 0, (size_t)r->piece.npts * sizeof *r->geom);
+  for (int i = 0; i < e->npass; i++) {
+    sim_traj set = {0};
+    int rc = sim_fine_interp(&e->cmd[i], m->ctl.posctrl_cycle, &set, err);
+    if (!rc) rc = sim_contour_eval(m, &r->piece, &tp->pass[i], &set, NULL, r->geom, err);
+    sim_traj_free(&set);
+    if (rc) return dyn_err_prefix(err, "pass %d: ideal axes", i + 1);
+  }
+  return DYN_OK;
+}
+
 static void add_noise(const sim_run_opts *o, sim_result *r) {
   if (o->noise <= 0) return;
   sim_noise gen;
@@ -362,9 +391,10 @@ int sim_run_prepared(sim_prepared *p, const sim_machine *m, sim_result *r, dyn_e
   if (!e) return DYN_ENOMEM;
   rc = e->rc;
   if (!rc) {
-    memcpy(r->geom, e->geom, (size_t)r->piece.npts * sizeof *r->geom);
     r->cut_time = e->cut_time;
-    rc = cut_passes(p, m, e, r, err);
+    if (p->post_kin && !kin_equal(&p->geo.kin, &m->kin)) rc = cut_geom(p, m, e, r, err);
+    else memcpy(r->geom, e->geom, (size_t)r->piece.npts * sizeof *r->geom);
+    if (!rc) rc = cut_passes(p, m, e, r, err);
   }
   plan_release(e, own);
   if (rc) return rc;

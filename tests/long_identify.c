@@ -93,6 +93,11 @@ static void test_servo_faults(void **state) {
     assert_close(rc.est[idx[k]].value, truth_v[k], 0, tol[k], msg);
     assert_true(rc.est[idx[k]].identifiable);
   }
+  /* both solvers converge (Ipopt with the Gauss-Newton Hessian, docs/solvers.md) */
+  if (!rc.converged) fail_msg("ceres did not converge: %s", rc.status_text);
+  if (!ri.converged) fail_msg("ipopt did not converge: %s", ri.status_text);
+  assert_int_equal(ri.solver_code, DYN_OK);
+  assert_true(ri.iterations <= 25);
   for (int j = 0; j < s.n; j++) {
     double d = fabs(rc.est[j].p - ri.est[j].p), u = fmax(rc.est[j].p_std, ri.est[j].p_std);
     char msg[96];
@@ -133,6 +138,11 @@ static void test_pivot_offset(void **state) {
              s.u[j].name, small);
     assert_close(r.est[j].p, 0, fmax(2 * r.est[j].p_std, small), 0, msg);
   }
+  /* the geometric error is found where it is: b_offset_x within 3 std of +0.01 mm */
+  for (int j = s.nservo; j < s.n; j++)
+    if (strcmp(s.u[j].name, "b_offset_x_mm") == 0)
+      assert_close(r.est[j].value - s.u[j].nominal, 0.01, 3 * r.est[j].std, 0, "b_offset_x estimate vs +0.01 mm");
+  if (!r.converged) fail_msg("ceres did not converge: %s", r.status_text);
   ident_result_free(&r);
   sim_meas_free(&ms);
   free(dev);

@@ -3,6 +3,7 @@
  * the glog guard from two threads, and silence on stdout / stderr. */
 #include "testutil.h"
 
+#include "dynacc/status.h"
 #include "ident/lsq.h"
 
 #include <math.h>
@@ -402,6 +403,30 @@ static void test_fd_jacobian(void **state) {
   assert_int_equal(ident_fd_jacobian(exp_res, &d, 2, EXP_M, x, NULL, NULL, 1e-6, 1, 3, Jb, work, &err), DYN_EINVAL);
 }
 
+/* ---- the iteration limit: DYN_ENOCONV, Ceres' NO_CONVERGENCE, best point ---- */
+
+static void test_iteration_limit(void **state) {
+  (void)state;
+  ident_lsq *p = NULL;
+  dyn_err err;
+  assert_int_equal(ident_lsq_create(2, 2, rosen_res, NULL, NULL, &p, &err), DYN_OK);
+  ident_lsq_options o;
+  ident_lsq_options_init(&o);
+  o.max_iterations = 2;
+  o.bound_resolve = 0;
+  double x[2] = {-1.2, 1};
+  ident_lsq_summary s;
+  assert_int_equal(ident_lsq_solve(p, &o, x, &s, &err), DYN_ENOCONV);
+  assert_int_equal(s.termination, IDENT_LSQ_MAX_ITERATIONS);
+  assert_string_equal(s.solver_status, "NO_CONVERGENCE");
+  assert_non_null(strstr(err.msg, "NO_CONVERGENCE"));
+  assert_non_null(strstr(err.msg, ident_lsq_hint(IDENT_LSQ_MAX_ITERATIONS)));
+  /* the best point found: below the start's cost 1/2 (4.4^2 + 2.2^2) = 12.1 */
+  assert_true(s.final_cost < 12.1 && s.final_cost <= s.initial_cost);
+  assert_int_equal(dyn_status_exit_code(DYN_ENOCONV), 8);
+  ident_lsq_free(&p);
+}
+
 /* ---- a failing callback: clear status, x untouched ---- */
 
 static int fail_res(void *u, const double *x, double *r) {
@@ -419,7 +444,10 @@ static void test_callback_failure(void **state) {
   assert_int_equal(ident_lsq_solve(p, NULL, x, &s, &err), DYN_ESOLVER);
   assert_int_equal(s.termination, IDENT_LSQ_FAILURE);
   assert_true(x[0] == 0.5 && x[1] == -0.5);
-  assert_non_null(strstr(err.msg, "failure"));
+  /* Ceres' own status name and the hint in the message */
+  assert_true(strstr(s.solver_status, "FAILURE") != NULL); /* FAILURE or USER_FAILURE */
+  assert_non_null(strstr(err.msg, s.solver_status));
+  assert_non_null(strstr(err.msg, ident_lsq_hint(IDENT_LSQ_FAILURE)));
   assert_int_equal(ident_lsq_covariance(p, x, NULL, NULL, NULL, NULL, &err), DYN_ESOLVER);
   ident_lsq_free(&p);
   assert_int_equal(ident_lsq_create(0, 3, fail_res, NULL, NULL, &p, &err), DYN_EINVAL);
@@ -501,7 +529,7 @@ int main(void) {
   const struct CMUnitTest tests[] = {
       /* first, so that the one-time glog set-up is inside the capture */
       cmocka_unit_test(test_silent),
-      cmocka_unit_test(test_exp_fit),          cmocka_unit_test(test_rosenbrock),
+      cmocka_unit_test(test_exp_fit),          cmocka_unit_test(test_rosenbrock), cmocka_unit_test(test_iteration_limit),
       cmocka_unit_test(test_bounds_kkt),       cmocka_unit_test(test_bound_trap),
       cmocka_unit_test(test_held),             cmocka_unit_test(test_robust_loss),
       cmocka_unit_test(test_covariance_linear), cmocka_unit_test(test_rank_deficient),

@@ -4,6 +4,7 @@
  * silence on stdout / stderr. */
 #include "testutil.h"
 
+#include "dynacc/status.h"
 #include "ident/lsq.h"
 #include "ident/nlp.h"
 
@@ -123,7 +124,9 @@ static void solve3(const double M[3][3], const double b[3], double z[3]) {
   }
 }
 
-static void map_case(ident_jacobian_fn jac, const char *what) {
+/* gn 1: Ipopt's exact-Hessian path with ident_map_hessian (Gauss-Newton,
+ * exact here since r is linear); *iters gets Ipopt's iterations. */
+static void map_case(ident_jacobian_fn jac, int gn, int *iters, const char *what) {
   const double x0[3] = {0.5, 0.2, -0.1}, s[3] = {1.0, 0.05, INFINITY};
   double M[3][3] = {{0}}, b[3] = {0}, want[3];
   for (int a = 0; a < 3; a++) {
@@ -140,6 +143,7 @@ static void map_case(ident_jacobian_fn jac, const char *what) {
   dyn_err err;
   assert_int_equal(ident_map_create(3, LIN_M, lin_res, jac, NULL, x0, s, 1e-6, NULL, NULL, &map, &err), DYN_OK);
   ident_nlp_problem p = {.n = 3, .m = 0, .obj = ident_map_objective, .obj_user = map};
+  if (gn) p.hess = ident_map_hessian, p.hess_user = map;
   ident_nlp_options o;
   ident_nlp_options_init(&o);
   o.tol = 1e-11;
@@ -148,6 +152,15 @@ static void map_case(ident_jacobian_fn jac, const char *what) {
   int rc = ident_nlp_solve(&p, &o, x, &r, NULL, NULL, NULL, &err);
   if (rc != DYN_OK) fail_msg("%s: %s", what, err.msg);
   for (int a = 0; a < 3; a++) assert_close(x[a], want[a], 1e-7, 0, what);
+  *iters = r.iterations;
+  if (gn) {
+    /* the Hessian, lower triangle row by row, = obj_factor (J^T J + S^-2) = obj_factor M */
+    double H[6];
+    const double xh[3] = {0.1, 0.2, 0.3};
+    assert_int_equal(ident_map_hessian(map, xh, 2.0, NULL, H), 0);
+    for (int i = 0, k = 0; i < 3; i++)
+      for (int j = 0; j <= i; j++, k++) assert_close(H[k], 2 * M[i][j], 1e-5, 1e-6, "GN Hessian 2 (J^T J + S^-2)");
+  }
   /* the objective and gradient at a point, against the formula */
   double f, g[3], rr[LIN_M];
   const double xt[3] = {0.3, -0.2, 0.7};
@@ -165,8 +178,16 @@ static void map_case(ident_jacobian_fn jac, const char *what) {
 
 static void test_map_ridge(void **state) {
   (void)state;
-  map_case(lin_jac, "MAP = ridge (J^T J + S^-2)^-1 (J^T y + S^-2 x0), analytic Jacobian");
-  map_case(NULL, "MAP = ridge closed form, finite-difference Jacobian");
+  int it_qn, it_gn, it_fd;
+  map_case(lin_jac, 0, &it_qn, "MAP = ridge (J^T J + S^-2)^-1 (J^T y + S^-2 x0), analytic Jacobian");
+  map_case(NULL, 0, &it_fd, "MAP = ridge closed form, finite-difference Jacobian");
+  map_case(lin_jac, 1, &it_gn, "MAP = ridge closed form, Gauss-Newton Hessian");
+  map_case(NULL, 1, &it_fd, "MAP = ridge closed form, Gauss-Newton Hessian by differences");
+  /* a quadratic with its exact Hessian: Newton steps, only the barrier
+   * parameter's decrease is left (no bounds here: very few iterations) */
+  if (!(it_gn <= 3 && it_gn <= it_qn))
+    fail_msg("Gauss-Newton Ipopt took %d iterations on a linear least-squares problem (quasi-Newton %d)", it_gn,
+             it_qn);
   ident_map *map = NULL;
   const double x0[3] = {0, 0, 0}, bad[3] = {1, 0, 1};
   assert_int_equal(ident_map_create(3, LIN_M, lin_res, NULL, NULL, x0, bad, 1e-6, NULL, NULL, &map, NULL), DYN_EINVAL);
@@ -269,6 +290,47 @@ static void test_infeasible(void **state) {
   assert_int_equal(ident_nlp_solve(&p, NULL, x, &r, NULL, NULL, NULL, &err), DYN_EINVAL);
 }
 
+/* g = (x, 2 x) = (1, 2): two equalities on one variable */
+static int dof_con(void *u, const double *x, double *g, double *J) {
+  (void)u;
+  g[0] = x[0], g[1] = 2 * x[0];
+  if (J) J[0] = 1, J[1] = 2;
+  return 0;
+}
+
+/* Ipopt's own status names, our status, the dyn_status and the hint in the
+ * message: the iteration limit, too few degrees of freedom, infeasible. */
+static void test_status_mapping(void **state) {
+  (void)state;
+  dyn_err err;
+  ident_nlp_result r;
+  quad q = {3, {2, -1, 0.3}, {1, 4, 2}};
+  ident_nlp_problem p = {.n = 3, .obj = quad_obj, .obj_user = &q};
+  ident_nlp_options o;
+  ident_nlp_options_init(&o);
+  o.max_iter = 0;
+  double x[3] = {5, 5, 5};
+  assert_int_equal(ident_nlp_solve(&p, &o, x, &r, NULL, NULL, NULL, &err), DYN_ENOCONV);
+  assert_int_equal(r.status, IDENT_NLP_MAX_ITERATIONS);
+  assert_string_equal(r.ipopt_name, "Maximum_Iterations_Exceeded");
+  assert_non_null(strstr(err.msg, "Maximum_Iterations_Exceeded"));
+  assert_non_null(strstr(err.msg, ident_nlp_hint(IDENT_NLP_MAX_ITERATIONS)));
+  const double gl[2] = {1, 2};
+  quad q1 = {1, {0}, {1}};
+  ident_nlp_problem pd = {.n = 1, .m = 2, .g_lo = gl, .g_hi = gl, .obj = quad_obj, .obj_user = &q1, .con = dof_con};
+  double x1[1] = {0};
+  assert_int_equal(ident_nlp_solve(&pd, NULL, x1, &r, NULL, NULL, NULL, &err), DYN_EINVAL);
+  assert_int_equal(r.status, IDENT_NLP_INVALID_PROBLEM);
+  assert_string_equal(r.ipopt_name, "Not_Enough_Degrees_Of_Freedom");
+  assert_non_null(strstr(err.msg, ident_nlp_hint(IDENT_NLP_INVALID_PROBLEM)));
+  assert_int_equal(run_infeasible(&r, &err), DYN_ESOLVER);
+  assert_string_equal(r.ipopt_name, "Infeasible_Problem_Detected");
+  assert_int_equal(ident_nlp_status_code(IDENT_NLP_STEP_FAILURE), DYN_ESOLVER);
+  assert_true(strlen(ident_nlp_hint(IDENT_NLP_STEP_FAILURE)) > 0 && strlen(ident_nlp_hint(IDENT_NLP_SOLVED)) == 0);
+  assert_int_equal(dyn_status_exit_code(DYN_ENOCONV), 8);
+  assert_string_equal(dyn_strstatus(DYN_ENOCONV), "solver did not converge");
+}
+
 /* ---- nothing on stdout or stderr (banner included: first solve inside) ---- */
 
 static void test_silent(void **state) {
@@ -322,6 +384,7 @@ int main(void) {
       cmocka_unit_test(test_map_ridge),
       cmocka_unit_test(test_ceres_ipopt_agree),
       cmocka_unit_test(test_infeasible),
+      cmocka_unit_test(test_status_mapping),
   };
   return cmocka_run_group_tests(tests, NULL, NULL);
 }

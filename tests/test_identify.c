@@ -11,7 +11,11 @@
 
 #include "ident/identify.h"
 #include "sim/caseio.h"
+#include "sim/contour.h"
+#include "sim/feed.h"
+#include "sim/servo.h"
 #include "sim/simulate.h"
+#include "sim/toolpath.h"
 
 static sim_machine load_default(void) {
   sim_machine m;
@@ -313,6 +317,31 @@ static void test_linear_ipopt(void **state) {
 
 /* ---- the real forward model ------------------------------------------------- */
 
+/* sim_run's stages by hand: piece and tool path of ctl, feed planning with
+ * act's axes and ctl's kinematics (the controller's IK), servo of act, the
+ * cut through act's kinematics (with ctl == act: the pipeline of sim_run). */
+static void stages(const sim_machine *ctl, const sim_machine *act, double *dev) {
+  dyn_err err;
+  sim_piece pc;
+  sim_toolpath tp;
+  assert_int_equal(sim_piece_build(ctl, SIM_PIECE_S, &pc, &err), 0);
+  assert_int_equal(sim_toolpath_build(ctl, &pc, &tp, &err), 0);
+  sim_machine pm = *act;
+  pm.kin = ctl->kin;
+  memset(dev, 0, (size_t)pc.npts * sizeof *dev);
+  for (int k = 0; k < tp.npass; k++) {
+    sim_traj cmd = {0}, set = {0}, mot = {0};
+    assert_int_equal(sim_feed_plan(&pm, &tp.pass[k], pm.proc.feed, pm.ctl.ipo_cycle, &cmd, &err), 0);
+    assert_int_equal(sim_servo_follow(act, &cmd, NULL, &set, &mot, &err), 0);
+    assert_int_equal(sim_contour_eval(act, &pc, &tp.pass[k], &mot, NULL, dev, &err), 0);
+    sim_traj_free(&cmd);
+    sim_traj_free(&set);
+    sim_traj_free(&mot);
+  }
+  sim_toolpath_free(&tp);
+  sim_piece_free(&pc);
+}
+
 static void test_forward_matches_sim_run(void **state) {
   (void)state;
   sim_machine m = load_default();
@@ -325,11 +354,57 @@ static void test_forward_matches_sim_run(void **state) {
   sim_result r;
   assert_int_equal(sim_run(&m, NULL, &r, &err), 0);
   assert_int_equal(r.piece.npts, pc->npts);
-  for (int i = 0; i < pc->npts; i++) assert_close(dev[i], r.dev[i], 1e-15, 0, "ident_forward_sim vs sim_run");
+  if (memcmp(dev, r.dev, (size_t)pc->npts * sizeof *dev)) fail_msg("ident_forward_sim vs sim_run: not the same bits");
+  double *want = calloc((size_t)pc->npts, sizeof *want);
+  stages(&m, &m, want); /* the stages ident_forward_sim ran before it called sim_run_prepared */
+  if (memcmp(dev, want, (size_t)pc->npts * sizeof *dev)) fail_msg("ident_forward_sim vs the stages by hand");
+  free(want);
   sim_result_free(&r);
   free(dev);
   ident_sim_ctx_free(&c);
   assert_null(c);
+}
+
+/* A kinematic error of the actual machine (pivot offset, set-up) shows as
+ * the geometric error it makes: ident_forward_sim and sim_run with post_kin
+ * equal the stages by hand bit for bit, and b_offset_x +0.01 mm moves the
+ * deviations by micrometres (a single machine for IK and FK: 1e-9 um). */
+static void test_forward_kinematics(void **state) {
+  (void)state;
+  sim_machine nom = load_default(), act = nom;
+  dyn_err err;
+  assert_int_equal(sim_case_apply_set(&act, "kinematics.b_offset_x_mm=0.01", &err), 0);
+  assert_int_equal(sim_case_apply_set(&act, "X.kv*=0.9", &err), 0);
+  ident_sim_ctx *c = NULL;
+  assert_int_equal(ident_sim_ctx_create(&nom, &c, &err), 0);
+  int n = ident_sim_ctx_piece(c)->npts;
+  double *dev = calloc((size_t)n, sizeof *dev), *want = calloc((size_t)n, sizeof *want);
+  double *dnom = calloc((size_t)n, sizeof *dnom);
+  assert_int_equal(ident_forward_sim(c, &nom, &act, dev, &err), 0);
+  stages(&nom, &act, want);
+  if (memcmp(dev, want, (size_t)n * sizeof *dev)) fail_msg("ident_forward_sim with a pivot offset vs the stages");
+  sim_run_opts ro;
+  sim_run_opts_init(&ro);
+  ro.post_kin = &nom.kin;
+  sim_result r;
+  assert_int_equal(sim_run(&act, &ro, &r, &err), 0);
+  if (memcmp(r.dev, want, (size_t)n * sizeof *dev)) fail_msg("sim_run with post_kin vs the stages");
+  sim_result_free(&r);
+  /* the same machine without the offset: the pivot error is a geometric one */
+  sim_machine act0 = act;
+  act0.kin = nom.kin;
+  stages(&nom, &act0, dnom);
+  double mx = 0;
+  for (int i = 0; i < n; i++) mx = fmax(mx, fabs(dev[i] - dnom[i]));
+  if (!(mx > 1e-6 && mx < 3e-5)) fail_msg("b_offset_x 0.01 mm moves the deviations by %.3g um (want 1 .. 30 um)", mx * 1e6);
+  /* without post_kin the offset cancels (IK and FK of one machine) */
+  assert_int_equal(sim_run(&act, NULL, &r, &err), 0);
+  for (int i = 0; i < n; i++) assert_close(r.dev[i], dnom[i], 1e-12, 0, "one machine for IK and FK: offset cancels");
+  sim_result_free(&r);
+  free(dev);
+  free(want);
+  free(dnom);
+  ident_sim_ctx_free(&c);
 }
 
 int main(void) {
@@ -337,6 +412,7 @@ int main(void) {
       cmocka_unit_test(test_mapping_round_trip),     cmocka_unit_test(test_linear_ceres),
       cmocka_unit_test(test_linear_sigma_estimated), cmocka_unit_test(test_linear_ipopt),
       cmocka_unit_test(test_forward_matches_sim_run), cmocka_unit_test(test_linear_common_kv),
+      cmocka_unit_test(test_forward_kinematics),
   };
   return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -221,7 +221,13 @@ typedef struct ident_result {
   double *cov;                /* n x n posterior covariance of p */
   int converged;
   int status;                 /* IDENT_LSQ_* termination or IDENT_NLP_* status of the kept solve */
-  char status_text[320];
+  char status_text[320];      /* "our status name: the solver's text" */
+  int solver_code;            /* dyn_status of the kept solve: DYN_OK (converged), DYN_ENOCONV (iteration
+                                 limit: the best point found), DYN_ESOLVER (failure), DYN_EINVAL
+                                 (Ipopt: ill-posed problem); the CLI's exit code when not converged */
+  char solver_status[40];     /* the solver's own status name: Ceres' TerminationType ("NO_CONVERGENCE")
+                                 or Ipopt's ApplicationReturnStatus ("Restoration_Failed") */
+  char hint[240];             /* what to do about it (ident_lsq_hint / ident_nlp_hint); "" when converged */
   int iterations;             /* of the kept start, all its solves */
   int nstarts;                /* starts tried */
   int start_kept;             /* 0 nominal, 1 CE */
@@ -236,8 +242,9 @@ typedef struct ident_result {
 /* Identifies the unknowns of mod from its measurement (docs/identify.md).
  * r is filled (free with ident_result_free, also after failure). o NULL:
  * defaults. Returns DYN_OK (also when the solver did not converge:
- * r->converged says so), DYN_EINVAL, DYN_ENOMEM, or DYN_ESOLVER when no start
- * could be evaluated (the message names the simulation error). */
+ * r->converged says so, r->solver_code, solver_status and hint say how),
+ * DYN_EINVAL, DYN_ENOMEM, or DYN_ESOLVER when no start could be evaluated
+ * (the message names the simulation error). */
 /* The CE start (docs/identify.md sec. 7): ce_evaluate on the sensitivity
  * tables t of the nominal machine and the measurement meas on plan pc; the
  * best model's parameter changes mapped onto the unknowns of s (p0, n

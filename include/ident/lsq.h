@@ -81,6 +81,8 @@ void ident_lsq_options_init(ident_lsq_options *o);
 typedef struct ident_lsq_summary {
   int termination;            /* an ident_lsq_termination of the kept solve */
   char message[256];          /* Ceres' text for the kept solve */
+  char solver_status[24];     /* Ceres' own TerminationType name of the kept solve ("CONVERGENCE",
+                                 "NO_CONVERGENCE", "FAILURE", "USER_FAILURE"); "NOT_RUN" */
   int iterations;             /* iterations of all solves run (first + second) */
   double initial_cost;        /* F at the starting point */
   double final_cost;          /* F at the returned x */
@@ -116,9 +118,11 @@ int ident_lsq_set_constant(ident_lsq *p, const int *held, dyn_err *err);
 
 /* Solves from x (in: start, inside the bounds; out: the solution). o NULL:
  * defaults. s (out, may be NULL) gets the summary, also on failure.
- * Returns DYN_OK when the kept solve converged; DYN_ESOLVER when it stopped
- * at the iteration limit (x is the best point found) or failed (x is the
- * start) - the message and s say which; DYN_EINVAL / DYN_ERANGE for bad
+ * Returns DYN_OK when the kept solve converged; DYN_ENOCONV when it stopped
+ * at the iteration limit (x is the best point found); DYN_ESOLVER when it
+ * failed (x is the start) - the message names Ceres' status
+ * (s->solver_status) and text and ends with ident_lsq_hint's advice;
+ * DYN_EINVAL / DYN_ERANGE for bad
  * options or a start outside the bounds; DYN_ENOMEM. */
 int ident_lsq_solve(ident_lsq *p, const ident_lsq_options *o, double *x, ident_lsq_summary *s,
                     dyn_err *err);
@@ -170,6 +174,9 @@ void ident_lsq_free(ident_lsq **p);
 
 /* Fixed text of an ident_lsq_termination; never NULL. */
 const char *ident_lsq_termination_name(int t);
+
+/* What to do about an ident_lsq_termination, one sentence; "" for convergence. */
+const char *ident_lsq_hint(int t);
 
 /* Finite-difference Jacobian columns col_begin .. col_end-1 of the residual
  * res at x into J (m x n row-major; other columns untouched): central

@@ -3,8 +3,9 @@
  *   min_x f(x)  subject to  x_lo <= x <= x_hi,  g_lo <= g(x) <= g_hi,
  *
  * solved by Ipopt 3.11 through its C interface (ident/ipopt_nlp.c): dense
- * constraint Jacobian (n, m <= IDENT_NLP_MAX_N, IDENT_NLP_MAX_M), Hessian by
- * limited-memory quasi-Newton (callers supply first derivatives only),
+ * constraint Jacobian (n, m <= IDENT_NLP_MAX_N, IDENT_NLP_MAX_M), Hessian of
+ * the Lagrangian from a caller's callback (e.g. the Gauss-Newton matrix of
+ * ident_map_hessian) or, without one, by limited-memory quasi-Newton;
  * linear solver MUMPS. Nothing is printed (print_level 0, banner off, no
  * output file). See docs/solvers.md.
  *
@@ -33,6 +34,13 @@ typedef int (*ident_nlp_obj_fn)(void *user, const double *x, double *f, double *
  * m x n row-major (J[i*n + j] = dg_i/dx_j). Same return convention. */
 typedef int (*ident_nlp_con_fn)(void *user, const double *x, double *g, double *J);
 
+/* Hessian of the Lagrangian at x, obj_factor * H_f(x) + sum_i lambda_i H_gi(x)
+ * (lambda: m multipliers, NULL when m = 0), dense lower triangle row by row:
+ * H[i (i + 1) / 2 + j] for 0 <= j <= i < n. An approximation such as
+ * Gauss-Newton is allowed (Ipopt regularises an indefinite one). Same return
+ * convention. */
+typedef int (*ident_nlp_hess_fn)(void *user, const double *x, double obj_factor, const double *lambda, double *H);
+
 typedef struct ident_nlp_problem {
   int n;                 /* 1 .. IDENT_NLP_MAX_N variables */
   int m;                 /* 0 .. IDENT_NLP_MAX_M constraints */
@@ -44,6 +52,9 @@ typedef struct ident_nlp_problem {
   void *obj_user;
   ident_nlp_con_fn con;  /* required when m > 0 */
   void *con_user;
+  ident_nlp_hess_fn hess;/* NULL: limited-memory quasi-Newton ("hessian_approximation limited-memory");
+                            else Ipopt's exact-Hessian path with this matrix */
+  void *hess_user;
 } ident_nlp_problem;
 
 #define IDENT_NLP_TOL_DEFAULT 1e-8
@@ -53,7 +64,7 @@ typedef struct ident_nlp_problem {
 typedef struct ident_nlp_options {
   double tol;        /* Ipopt "tol", scaled NLP error, > 0 (default IDENT_NLP_TOL_DEFAULT) */
   int max_iter;      /* Ipopt "max_iter", >= 0 (default IDENT_NLP_MAX_ITER_DEFAULT) */
-  int lbfgs_memory;  /* Ipopt "limited_memory_max_history", >= 1 (default 6) */
+  int lbfgs_memory;  /* Ipopt "limited_memory_max_history", >= 1 (default 6); without hess only */
 } ident_nlp_options;
 
 void ident_nlp_options_init(ident_nlp_options *o);
@@ -74,6 +85,7 @@ typedef enum ident_nlp_status {
 typedef struct ident_nlp_result {
   int status;           /* an ident_nlp_status */
   int ipopt_status;     /* Ipopt's ApplicationReturnStatus value */
+  char ipopt_name[40];  /* its enumerator name, e.g. "Restoration_Failed" */
   char text[96];        /* Ipopt's exit text for it, e.g. "Optimal Solution Found." */
   int iterations;
   double objective;     /* f at the returned x */
@@ -85,13 +97,23 @@ typedef struct ident_nlp_result {
  * Multipliers (out, may each be NULL), Ipopt's convention: at a KKT point
  * grad f + J^T lambda - z_lo + z_hi = 0 with z_lo, z_hi >= 0: lambda (m),
  * z_lo (n), z_hi (n). Returns DYN_OK when solved (also to the acceptable
- * level); DYN_ESOLVER otherwise (res->status and the message say why);
- * DYN_EINVAL for a bad problem or option (message names it). */
+ * level); DYN_ENOCONV at the iteration or time limit (x is Ipopt's last
+ * iterate); DYN_EINVAL for a bad problem or option (message names it),
+ * also when Ipopt finds too few degrees of freedom or inconsistent bounds;
+ * DYN_ESOLVER for the other failures (infeasible, restoration or step
+ * failure, diverging, evaluation error). The message names Ipopt's status
+ * (ipopt_name) and text and ends with ident_nlp_hint's advice. */
 int ident_nlp_solve(const ident_nlp_problem *p, const ident_nlp_options *o, double *x, ident_nlp_result *res,
                     double *lambda, double *z_lo, double *z_hi, dyn_err *err);
 
 /* Fixed name of an ident_nlp_status; never NULL. */
 const char *ident_nlp_status_name(int status);
+
+/* What to do about an ident_nlp_status, one sentence; "" for the solved ones. */
+const char *ident_nlp_hint(int status);
+
+/* The dyn_status for an ident_nlp_status (as ident_nlp_solve returns). */
+int ident_nlp_status_code(int status);
 
 /* Maximum a posteriori least squares as an NLP objective:
  *   f(x) = 1/2 |r(x)|^2 + 1/2 sum_j ((x_j - x0_j) / s_j)^2,
@@ -109,6 +131,14 @@ int ident_map_create(int n, int m, ident_residual_fn res, ident_jacobian_fn jac,
 
 /* An ident_nlp_obj_fn; map is an ident_map. Not reentrant per map. */
 int ident_map_objective(void *map, const double *x, double *f, double *grad);
+
+/* An ident_nlp_hess_fn for an ident_map: the Gauss-Newton Hessian of its
+ * objective, obj_factor (J^T J + diag(1 / s_j^2)), lower triangle, from
+ * the Jacobian of the last ident_map_objective gradient at the same x (else
+ * evaluated). lambda is not used: constraints are taken as linear (their
+ * curvature is left out). Use with problem.hess = ident_map_hessian and
+ * problem.hess_user = the ident_map. */
+int ident_map_hessian(void *map, const double *x, double obj_factor, const double *lambda, double *H);
 
 /* Frees the map and sets *map to NULL. NULL-safe. */
 void ident_map_free(ident_map **map);

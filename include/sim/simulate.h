@@ -27,15 +27,27 @@ typedef struct sim_run_opts {
    * sim_run; S piece and cone only. */
   const sim_mpoint *plan;
   int plan_npts;
+  /* Kinematics of the post-processor (the controller's machine data).
+   * NULL (default): the run machine's own, so that a kinematic parameter
+   * enters the inverse kinematics (tool path, feed planning) and the forward
+   * kinematics of the cut alike and cancels. Else the piece, the tool path
+   * and the feed planning's inverse kinematics use *post_kin, while the
+   * servo runs the run machine's axes and the cut goes through the run
+   * machine's kinematics: a set-up or axis-location error of the actual
+   * machine then shows as the geometric error it makes. Copied by
+   * sim_prepare and sim_run. */
+  const sim_kinematics *post_kin;
 } sim_run_opts;
 
-/* Defaults: S piece, servo model on, no motion kept, no noise, seed 1, default plan. */
+/* Defaults: S piece, servo model on, no motion kept, no noise, seed 1, default plan,
+ * post-processed with the run machine's kinematics. */
 void sim_run_opts_init(sim_run_opts *o);
 
 typedef struct sim_result {
   sim_piece piece;                  /* the piece and its measuring plan (owned) */
   double *dev;                      /* m, deviation of the cut per measuring point (+ noise) */
-  double *geom;                     /* m, deviation with ideal axes (flank-milling principle error) */
+  double *geom;                     /* m, deviation with ideal axes (flank-milling principle error;
+                                       with post_kin also the geometric error of the kinematics) */
   sim_zone_stat zone[SIM_MAX_ZONES];/* statistics of dev per zone */
   sim_zone_stat geom_zone[SIM_MAX_ZONES];
   double mean_abs, max_abs;         /* m, over all points, of dev */
@@ -47,7 +59,8 @@ typedef struct sim_result {
   sim_traj actual[SIM_MAX_SURF];    /* keep_motion: actual positions per pass */
 } sim_result;
 
-/* Runs the forward model of machine m. r is filled (free with
+/* Runs the forward model of machine m (with o->post_kin: m as the actual
+ * machine, post-processed with those kinematics). r is filled (free with
  * sim_result_free, also after a failure). Errors name the stage (e.g.
  * "pass 2: IK: ..." or "pass 1: axis X: diverging ..."). */
 int sim_run(const sim_machine *m, const sim_run_opts *o, sim_result *r, dyn_err *err);
@@ -66,11 +79,16 @@ void sim_result_free(sim_result *r);
  *     diameter and flute length, spiece / cone / circle settings, and
  *     opts->piece. sim_run_prepared with a machine that differs in any of
  *     these is refused (DYN_EINVAL naming the group): prepare again; a stale
- *     tool path is never used.
+ *     tool path is never used. With opts->post_kin the piece and tool path
+ *     are those of m with post_kin's kinematics, and the run machine's
+ *     kinematics may differ (they are the actual machine's; the other groups
+ *     must still match).
  *   planned commands (both passes) and the ideal-axes deviation (geom): the
  *     above plus every axis' travel_min/max, vmax, amax, jmax, process.feed,
  *     ipo_cycle, posctrl_cycle (and, for the circle, kv of X, Y, Z, which set
- *     its ramp). Up to SIM_PREPARED_MAX_PLANS distinct plans are kept; further
+ *     its ramp); the planning's inverse kinematics are the prepared ones. With
+ *     post_kin and a run machine whose kinematics differ, geom is cut per
+ *     run through its kinematics (not cached). Up to SIM_PREPARED_MAX_PLANS distinct plans are kept; further
  *     ones are computed for the run and dropped. A failed plan is kept too
  *     (same error again).
  *   never reused: the servo simulation and the contour error of the actual
