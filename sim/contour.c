@@ -127,9 +127,30 @@ static int check_traj(const sim_traj *act, dyn_err *err) {
   return DYN_OK;
 }
 
-/* The deviation at one measuring point; poses[] are the samples' poses. */
-static int point_dev(const cutter *c, const sim_path *path, const sim_traj *act,
-                     const pose *poses, const sim_mpoint *pt, double *dev, dyn_err *err) {
+/* The poses of the samples, computed on first use: a direct-mapped cache
+ * (sample i in slot i mod POSE_SLOTS) big enough for the windows of a few
+ * neighbouring points, so each pose is computed about once per call while
+ * the memory stays a fixed, small block instead of one pose per sample. */
+#define POSE_SLOTS 16384 /* a power of 2; a window is ~6 R of travel, ~5 000 samples here */
+typedef struct pose_cache {
+  const cutter *c;
+  const sim_traj *act;
+  int *tag;    /* sample held by each slot, -1 empty */
+  pose *pose;
+} pose_cache;
+
+static const pose *pose_of(pose_cache *pc, int i) {
+  int k = i & (POSE_SLOTS - 1);
+  if (pc->tag[k] != i) {
+    pc->pose[k] = pose_at(pc->c, pc->act->q + (size_t)i * SIM_NAXES);
+    pc->tag[k] = i;
+  }
+  return &pc->pose[k];
+}
+
+/* The deviation at one measuring point. */
+static int point_dev(const cutter *c, const sim_path *path, const sim_traj *act, pose_cache *poses,
+                     const sim_mpoint *pt, double *dev, dyn_err *err) {
   int n = act->n;
   int ic = first_at_or_after(act, sim_path_param_of(path, pt->u));
   if (ic >= n) ic = n - 1;
@@ -138,8 +159,9 @@ static int point_dev(const cutter *c, const sim_path *path, const sim_traj *act,
   int ibest = -1;
   for (int dir = -1; dir <= 1; dir += 2) {
     for (int i = (dir < 0) ? ic : ic + 1; i >= 0 && i < n; i += dir) {
-      if (line_dist(&poses[i], pt->p) > reach) break;
-      double s = entry(c, &poses[i], pt->p, pt->n);
+      const pose *ps = pose_of(poses, i);
+      if (line_dist(ps, pt->p) > reach) break;
+      double s = entry(c, ps, pt->p, pt->n);
       if (s < best) best = s, ibest = i;
     }
   }
@@ -156,13 +178,18 @@ static int point_dev(const cutter *c, const sim_path *path, const sim_traj *act,
 static int surface_eval(const sim_piece *pc, const sim_path *path, const sim_traj *act,
                         const cutter *c, double *dev, dyn_err *err) {
   int surface = path->surface;
-  pose *poses = malloc((size_t)act->n * sizeof *poses);
-  if (!poses) return dyn_err_set(err, DYN_ENOMEM, "contour: out of memory for %d poses", act->n);
-  for (int i = 0; i < act->n; i++) poses[i] = pose_at(c, act->q + (size_t)i * SIM_NAXES);
+  pose_cache cache = {c, act, malloc(POSE_SLOTS * sizeof(int)), malloc(POSE_SLOTS * sizeof(pose))};
+  if (!cache.tag || !cache.pose) {
+    free(cache.tag);
+    free(cache.pose);
+    return dyn_err_set(err, DYN_ENOMEM, "contour: out of memory for %d poses", POSE_SLOTS);
+  }
+  for (int k = 0; k < POSE_SLOTS; k++) cache.tag[k] = -1;
   int rc = DYN_OK;
   for (int j = 0; j < pc->npts && rc == DYN_OK; j++)
-    if (pc->pts[j].surface == surface) rc = point_dev(c, path, act, poses, &pc->pts[j], &dev[j], err);
-  free(poses);
+    if (pc->pts[j].surface == surface) rc = point_dev(c, path, act, &cache, &pc->pts[j], &dev[j], err);
+  free(cache.tag);
+  free(cache.pose);
   return rc;
 }
 

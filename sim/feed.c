@@ -136,11 +136,15 @@ int sim_feed_plan(const sim_machine *m, const sim_path *path, double feed, doubl
   w.path = path;
   w.feed = feed;
   w.dt = dt;
+  sim_kin_prepare(&m->kin, &w.kin);
   rc = plan(&w, err);
-  if (!rc) rc = sim_traj_alloc(out, w.n_out, dt, err);
   if (!rc) {
-    memcpy(out->u, w.u_out, (size_t)w.n_out * sizeof(double));
-    memcpy(out->q, w.q_out, (size_t)w.n_out * SIM_NAXES * sizeof(double));
+    /* the samples become the output as they are (no copy) */
+    out->n = w.n_out;
+    out->dt = dt;
+    out->u = w.u_out;
+    out->q = w.q_out;
+    w.u_out = w.q_out = NULL;
   }
   feed_ws_free(&w);
   return rc;

@@ -9,6 +9,7 @@
 #define SIM_FEED_IMPL_H
 
 #include "sim/feed.h"
+#include "sim/kin.h"
 
 /* Table spacing: tip travel and tool-axis rotation per interval. */
 #define FEED_TABLE_DS 1e-4         /* m */
@@ -34,6 +35,7 @@ typedef struct feed_ws {
   const sim_machine *m;
   const sim_path *path;
   double feed, dt;
+  sim_kin_cache kin;  /* m->kin prepared once for the ~10^5 inverse kinematics of a plan */
 
   /* table */
   int n;            /* intervals; nodes 0..n */

@@ -66,8 +66,11 @@ void feed_profile_nodes(feed_ws *w) {
   forward_backward(w->vl, w->al, w->n, w->h, w->v);
 }
 
+/* Grows *p to at least need samples of width doubles, with room for the
+ * few more samples a re-plan usually adds (no second allocation and copy). */
 static int reserve(double **p, int *cap, size_t need, size_t width, dyn_err *err) {
   if (need <= (size_t)*cap) return DYN_OK;
+  need += need / 32 + 64;
   double *np = realloc(*p, need * width * sizeof(double));
   if (!np) return dyn_err_set(err, DYN_ENOMEM, "feed planning: out of memory for %zu samples", need);
   *p = np;
@@ -134,7 +137,7 @@ int feed_profile_sample(feed_ws *w, dyn_err *err) {
     int cap_u = w->cap_out, cap_q = w->cap_out;
     rc = reserve(&w->u_out, &cap_u, (size_t)w->n_out, 1, err);
     if (!rc) rc = reserve(&w->q_out, &cap_q, (size_t)w->n_out, SIM_NAXES, err);
-    if (!rc) w->cap_out = w->n_out;
+    if (!rc) w->cap_out = cap_u;
   }
   if (rc) return rc;
   sample_trapezoid(w, w->n_trap);

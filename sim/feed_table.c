@@ -17,7 +17,7 @@ int feed_point(const feed_ws *w, double u, const double *q_prev, double q[SIM_NA
   sim_cl cl;
   int rc = w->path->eval(w->path->ctx, u, &cl);
   if (rc) return path_error(u, rc, err);
-  rc = sim_ik(w->m, cl.tip, cl.axis, q_prev, q, err);
+  rc = sim_ik_cached(w->m, &w->kin, cl.tip, cl.axis, q_prev, q, err);
   if (rc)
     return dyn_err_prefix(err, "feed planning: path at u = %.9g (tip %.4f, %.4f, %.4f mm)", u, cl.tip.x * 1e3,
                           cl.tip.y * 1e3, cl.tip.z * 1e3);

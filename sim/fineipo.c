@@ -11,10 +11,16 @@ static double slope(const sim_traj *c, int i, int ax) {
   return 0.5 * (q[(i + 1) * SIM_NAXES + ax] - q[(i - 1) * SIM_NAXES + ax]);
 }
 
-static double hermite(double p0, double p1, double m0, double m1, double s) {
+/* The cubic Hermite basis at s: the weights of p0, m0, p1, m1. */
+static void hermite_basis(double s, double b[4]) {
   double s2 = s * s, s3 = s2 * s;
-  return (2 * s3 - 3 * s2 + 1) * p0 + (s3 - 2 * s2 + s) * m0 + (-2 * s3 + 3 * s2) * p1 + (s3 - s2) * m1;
+  b[0] = 2 * s3 - 3 * s2 + 1;
+  b[1] = s3 - 2 * s2 + s;
+  b[2] = -2 * s3 + 3 * s2;
+  b[3] = s3 - s2;
 }
+
+#define SUB_MAX 64 /* sub-samples per command with tabulated basis weights */
 
 int sim_fine_interp(const sim_traj *cmd, double dt, sim_traj *fine, dyn_err *err) {
   double r = cmd->dt / dt;
@@ -24,15 +30,34 @@ int sim_fine_interp(const sim_traj *cmd, double dt, sim_traj *fine, dyn_err *err
   int n = (cmd->n - 1) * k + 1;
   int rc = sim_traj_alloc(fine, n, dt, err);
   if (rc) return rc;
+  /* The same sub-sample positions s recur in every segment: their weights
+   * once, each segment's slopes once (the same values as per sample). */
+  double basis[SUB_MAX][4];
+  int tab = k <= SUB_MAX;
+  for (int l = 0; tab && l < k; l++) hermite_basis((double)l / k, basis[l]);
+  double m0[SIM_NAXES] = {0}, m1[SIM_NAXES] = {0};
+  int seg_have = -1;
   for (int i = 0; i < n; i++) {
     int seg = i / k;
     if (seg >= cmd->n - 1) seg = cmd->n - 2 < 0 ? 0 : cmd->n - 2;
-    double s = (double)(i - seg * k) / k;
+    int l = i - seg * k;
+    double s = (double)l / k;
     int j = cmd->n > 1 ? seg + 1 : seg;
+    if (seg != seg_have) {
+      for (int ax = 0; ax < SIM_NAXES; ax++) {
+        m0[ax] = slope(cmd, seg, ax);
+        m1[ax] = slope(cmd, j, ax);
+      }
+      seg_have = seg;
+    }
+    double bl[4];
+    const double *b = bl;
+    if (tab && l < k) b = basis[l];
+    else hermite_basis(s, bl);
     fine->u[i] = cmd->u[seg] + s * (cmd->u[j] - cmd->u[seg]);
-    for (int ax = 0; ax < SIM_NAXES; ax++)
-      fine->q[i * SIM_NAXES + ax] = hermite(cmd->q[seg * SIM_NAXES + ax], cmd->q[j * SIM_NAXES + ax],
-                                            slope(cmd, seg, ax), slope(cmd, j, ax), s);
+    const double *q0 = cmd->q + (size_t)seg * SIM_NAXES, *q1 = cmd->q + (size_t)j * SIM_NAXES;
+    double *out = fine->q + (size_t)i * SIM_NAXES;
+    for (int ax = 0; ax < SIM_NAXES; ax++) out[ax] = b[0] * q0[ax] + b[1] * m0[ax] + b[2] * q1[ax] + b[3] * m1[ax];
   }
   return DYN_OK;
 }

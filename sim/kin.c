@@ -259,8 +259,10 @@ static int travel_error(const sim_machine *m, const double q[SIM_NAXES], int ax,
                      q[ax] * s, unit, a->travel_min * s, a->travel_max * s, unit);
 }
 
-static int check_inputs(sim_vec3 tip, sim_vec3 axis, dyn_err *err) {
+/* *norm: |axis| (sim_v3_norm), for the unit axis. */
+static int check_inputs(sim_vec3 tip, sim_vec3 axis, double *norm, dyn_err *err) {
   double n = sim_v3_norm(axis);
+  *norm = n;
   if (!isfinite(tip.x) || !isfinite(tip.y) || !isfinite(tip.z))
     return dyn_err_set(err, DYN_EINVAL, "IK: tool tip (%g, %g, %g) mm is not finite", tip.x * 1e3, tip.y * 1e3,
                        tip.z * 1e3);
@@ -348,15 +350,22 @@ static int select_branch(const sim_machine *m, const sim_kin_cache *c, sim_vec3 
   return DYN_OK;
 }
 
+int sim_ik_cached(const sim_machine *m, const sim_kin_cache *c, sim_vec3 tip, sim_vec3 axis, const double *q_prev,
+                  double q[SIM_NAXES], dyn_err *err) {
+  double nrm;
+  int rc = check_inputs(tip, axis, &nrm, err);
+  if (rc) return rc;
+  /* sim_v3_unit(axis) with the norm already at hand (nrm > 0 here) */
+  sim_vec3 kt = sim_m3_apply(&c->rwp, sim_v3_scale(axis, 1.0 / nrm)); /* = R_B^T R_A^T z in the B-table frame */
+  double cand[2][SIM_NAXES] = {{0}};
+  rc = c->tilted ? rotary_tilted(c, kt, cand, err) : rotary_untilted(kt, cand, err);
+  if (rc) return rc;
+  return select_branch(m, c, tip, q_prev, cand, q, err);
+}
+
 int sim_ik(const sim_machine *m, sim_vec3 tip, sim_vec3 axis, const double *q_prev, double q[SIM_NAXES],
            dyn_err *err) {
-  int rc = check_inputs(tip, axis, err);
-  if (rc) return rc;
   sim_kin_cache c;
   sim_kin_prepare(&m->kin, &c);
-  sim_vec3 kt = sim_m3_apply(&c.rwp, sim_v3_unit(axis)); /* = R_B^T R_A^T z in the B-table frame */
-  double cand[2][SIM_NAXES] = {{0}};
-  rc = c.tilted ? rotary_tilted(&c, kt, cand, err) : rotary_untilted(kt, cand, err);
-  if (rc) return rc;
-  return select_branch(m, &c, tip, q_prev, cand, q, err);
+  return sim_ik_cached(m, &c, tip, axis, q_prev, q, err);
 }

@@ -5,6 +5,7 @@
 #include <math.h>
 #include <omp.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 
 #include "servo_impl.h"
@@ -52,8 +53,8 @@ static void blame(const sim_axis *a, const srv_plant *p, const sim_controller *c
 typedef struct axis_job {
   const sim_machine *m;
   const sim_servo_opts *o;
-  const sim_traj *fine;
-  sim_traj *act;
+  sim_traj *act;          /* holds the fine setpoints until this axis' column is overwritten */
+  const double *s;        /* this axis' setpoints, act->n of them (stride 1) */
   int axis;
   sim_servo_diag diag;
   dyn_err err;
@@ -118,8 +119,8 @@ static int plant_step(axis_job *j, srv_plant *p, srv_cv *cv, double *x, int *reg
  * path) when that is exact, else speed sample by speed sample. */
 static int run_loop(axis_job *j, srv_plant *p, srv_ctrl *c, srv_cv *cv, srv_cycle *cy, double *x, int *region) {
   const sim_axis *a = &j->m->axis[j->axis];
-  const double *s = j->fine->q + j->axis;
-  int n = j->fine->n, ax = j->axis;
+  const double *s = j->s;
+  int n = j->act->n, ax = j->axis;
   double abs_b = sim_axis_is_rotary(ax) ? j->o->diverge_abs_rot : j->o->diverge_abs_lin;
   double vmax = 0;
   osc_track osc = {0, 0, {0}};
@@ -127,9 +128,9 @@ static int run_loop(axis_job *j, srv_plant *p, srv_ctrl *c, srv_cv *cv, srv_cycl
     if (!finite_state(x, p->n)) return diverged(j, p, k * c->Tp, NAN);
     j->act->q[k * SIM_NAXES + ax] = srv_load_pos(p, x);
     if (k == n - 1) break;
-    double v = fabs(s[(k + 1) * SIM_NAXES] - s[k * SIM_NAXES]) / c->Tp;
+    double v = fabs(s[k + 1] - s[k]) / c->Tp;
     if (v > vmax) vmax = v;
-    double e = srv_ctrl_position(c, s, SIM_NAXES, n, k, srv_meas_pos(p, x));
+    double e = srv_ctrl_position(c, s, 1, n, k, srv_meas_pos(p, x));
     if (fabs(e) > j->diag.max_follow_err) j->diag.max_follow_err = fabs(e);
     double bound = j->o->diverge_factor * (vmax / a->kv + a->backlash + a->backlash_comp) + abs_b;
     if (!(fabs(e) <= bound)) return diverged(j, p, k * c->Tp, e);
@@ -156,7 +157,7 @@ static int run_loop(axis_job *j, srv_plant *p, srv_ctrl *c, srv_cv *cv, srv_cycl
 
 static int run_axis(axis_job *j) {
   const sim_axis *a = &j->m->axis[j->axis];
-  const double *s = j->fine->q + j->axis;
+  const double *s = j->s;
   srv_plant p;
   srv_ctrl c;
   srv_cv *cv = NULL;
@@ -165,7 +166,7 @@ static int run_axis(axis_job *j) {
   int region[SRV_NELEM];
   int rc = srv_plant_init(&p, a, j->axis, j->m->ctl.speedctrl_cycle, &j->err);
   if (rc) return rc;
-  int dir0 = srv_first_dir(s, SIM_NAXES, j->fine->n);
+  int dir0 = srv_first_dir(s, 1, j->act->n);
   rc = srv_ctrl_init(&c, a, &j->m->ctl, p.motor_per_load, dir0, sim_axis_names[j->axis], &j->err);
   if (!rc) {
     srv_equilibrium(&p, s[0], dir0, a->backlash_comp, x, region);
@@ -202,12 +203,27 @@ static int check_inputs(const sim_machine *m, const sim_traj *cmd, const sim_ser
   return DYN_OK;
 }
 
-/* Runs the simulated axes; on failure keeps the lowest failing axis. */
-static int run_axes(const sim_machine *m, const sim_servo_opts *o, const sim_traj *fine, sim_traj *act,
-                    dyn_err *err) {
+/* One axis: its setpoints copied out of act's column (which the run then
+ * overwrites with the actual positions) into a scratch of act->n values. */
+static int run_axis_column(axis_job *j) {
+  int n = j->act->n;
+  double *col = malloc(sizeof(double) * (size_t)n);
+  if (!col) return dyn_err_set(&j->err, DYN_ENOMEM, "servo: axis %s: out of memory for %d setpoints",
+                               sim_axis_names[j->axis], n);
+  for (int k = 0; k < n; k++) col[k] = j->act->q[(size_t)k * SIM_NAXES + j->axis];
+  j->s = col;
+  int rc = run_axis(j);
+  j->s = NULL;
+  free(col);
+  return rc;
+}
+
+/* Runs the simulated axes on act (the fine setpoints on entry, the actual
+ * motion on return); on failure keeps the lowest failing axis. */
+static int run_axes(const sim_machine *m, const sim_servo_opts *o, sim_traj *act, dyn_err *err) {
   axis_job jobs[SIM_NAXES];
   for (int ax = 0; ax < SIM_NAXES; ax++) {
-    jobs[ax] = (axis_job){.m = m, .o = o, .fine = fine, .act = act, .axis = ax};
+    jobs[ax] = (axis_job){.m = m, .o = o, .act = act, .axis = ax};
     dyn_err_clear(&jobs[ax].err);
   }
   int nt = o->threads > 0 ? o->threads : omp_get_max_threads();
@@ -215,7 +231,7 @@ static int run_axes(const sim_machine *m, const sim_servo_opts *o, const sim_tra
   for (int ax = 0; ax < SIM_NAXES; ax++) {
     if (o->ideal || !(o->axis_mask & (1u << ax))) continue;
     jobs[ax].diag.simulated = 1;
-    jobs[ax].rc = run_axis(&jobs[ax]);
+    jobs[ax].rc = run_axis_column(&jobs[ax]);
   }
   for (int ax = 0; ax < SIM_NAXES; ax++) {
     if (o->diag) o->diag[ax] = jobs[ax].diag;
@@ -230,7 +246,6 @@ static int run_axes(const sim_machine *m, const sim_servo_opts *o, const sim_tra
 int sim_servo_follow(const sim_machine *m, const sim_traj *cmd, const sim_servo_opts *opts, sim_traj *setpoint,
                      sim_traj *act, dyn_err *err) {
   sim_servo_opts def;
-  sim_traj fine;
   if (!opts) {
     sim_servo_opts_default(&def);
     opts = &def;
@@ -240,24 +255,15 @@ int sim_servo_follow(const sim_machine *m, const sim_traj *cmd, const sim_servo_
   memset(act, 0, sizeof *act);
   int rc = check_inputs(m, cmd, opts, err);
   if (rc) return rc;
-  rc = sim_fine_interp(cmd, m->ctl.posctrl_cycle, &fine, err);
-  if (rc) return rc;
-  rc = sim_traj_alloc(act, fine.n, fine.dt, err);
-  if (rc) {
-    sim_traj_free(&fine);
-    return rc;
-  }
-  memcpy(act->u, fine.u, sizeof(double) * fine.n);
-  memcpy(act->q, fine.q, sizeof(double) * fine.n * SIM_NAXES);
-  rc = run_axes(m, opts, &fine, act, err);
+  /* The fine setpoints are written straight into act (u and the axes not
+   * simulated stay as they are); each simulated axis keeps a copy of its
+   * own column while it overwrites it. */
+  rc = sim_fine_interp(cmd, m->ctl.posctrl_cycle, act, err);
+  if (!rc && setpoint) rc = sim_traj_copy(setpoint, act, err);
+  if (!rc) rc = run_axes(m, opts, act, err);
   if (rc) {
     sim_traj_free(act);
-    sim_traj_free(&fine);
-    return rc;
+    if (setpoint) sim_traj_free(setpoint);
   }
-  if (setpoint)
-    *setpoint = fine;
-  else
-    sim_traj_free(&fine);
-  return DYN_OK;
+  return rc;
 }

@@ -151,6 +151,38 @@ static void switch_modes(srv_cv *cv, long *nswitch) {
   }
 }
 
+/* What to try for a failed CVode call, by its return flag. */
+static const char *cv_hint(int flag) {
+  switch (flag) {
+  case CV_TOO_MUCH_WORK:
+    return "more internal steps than allowed in one speed-control step: raise CV_MAX_STEPS (sim/servo_cvodes.c) or "
+           "loosen cv_rtol / cv_atol; check the axis for a very stiff or undamped mode (stiffness vs damping)";
+  case CV_TOO_MUCH_ACC:
+    return "the tolerances are tighter than double precision allows: raise cv_rtol / cv_atol";
+  case CV_ERR_FAILURE:
+  case CV_CONV_FAILURE:
+    return "repeated error-test or Newton convergence failures: check the axis' stiffness and damping (stiffness "
+           "far above what the step can resolve), or loosen cv_rtol";
+  default:
+    return "see the CVODES message";
+  }
+}
+
+/* A failed CVode call as a dyn_err: the flag's name, the axis, the time,
+ * CVODES' own message and a hint; DYN_ENOCONV when the integration did not
+ * converge (too much work, accuracy, error or convergence failures), else
+ * DYN_ESOLVER. */
+static int cv_failure(const srv_cv *cv, int flag, double t, dyn_err *err) {
+  int noconv = flag == CV_TOO_MUCH_WORK || flag == CV_TOO_MUCH_ACC || flag == CV_ERR_FAILURE ||
+               flag == CV_CONV_FAILURE;
+  char *name = CVodeGetReturnFlagName(flag); /* allocated by SUNDIALS */
+  int rc = dyn_err_set(err, noconv ? DYN_ENOCONV : DYN_ESOLVER,
+                       "servo: axis %s: CVODES %s (flag %d) at t=%.9g s%s%s; %s", sim_axis_names[cv->p->axis],
+                       name ? name : "failure", flag, t, cv->msg[0] ? ": " : "", cv->msg, cv_hint(flag));
+  free(name);
+  return rc;
+}
+
 int srv_cv_step(srv_cv *cv, double *x, int *region, double u, double h, long *nswitch, dyn_err *err) {
   int n = cv->p->n;
   double target = cv->t + h, tret = cv->t;
@@ -162,7 +194,7 @@ int srv_cv_step(srv_cv *cv, double *x, int *region, double u, double h, long *ns
     if (CVodeReInit(cv->mem, tret, cv->y) || CVodeSetStopTime(cv->mem, target))
       return dyn_err_set(err, DYN_ESOLVER, "servo: CVODES re-initialisation failed: %s", cv->msg);
     int flag = CVode(cv->mem, target, cv->y, &tret, CV_NORMAL);
-    if (flag < 0) return dyn_err_set(err, DYN_ESOLVER, "servo: CVODES failed at t=%.9g s: %s", tret, cv->msg);
+    if (flag < 0) return cv_failure(cv, flag, tret, err);
     if (flag == CV_ROOT_RETURN) {
       switch_modes(cv, nswitch);
       srv_system(cv->p, cv->region, cv->M);

@@ -108,13 +108,21 @@ int srv_cycle_init(srv_cycle *cy, const srv_plant *p, const srv_ctrl *c, dyn_err
   if (c->kps > SRV_KPS_MAX) return DYN_OK; /* too long a cycle: sub-steps only */
   layout(cy);
   size_t build = (size_t)(cy->n + 1) * cy->N + (size_t)cy->kps * cy->nchk * cy->N;
-  cy->maps = calloc((size_t)p->nmodes * cy->per_mode, sizeof *cy->maps);
-  cy->have = calloc((size_t)p->nmodes, 1);
+  /* Only the modes the motion visits are built (a handful): a pool of
+   * slots, not a block per mode, keeps the memory (and its first touch)
+   * small. Replacing a block only drops its reference, and the reference
+   * decides only whether the row-by-row check runs, never its outcome. */
+  cy->nslots = p->nmodes < SRV_CYCLE_SLOTS ? p->nmodes : SRV_CYCLE_SLOTS;
+  cy->maps = malloc(sizeof *cy->maps * (size_t)cy->nslots * cy->per_mode);
+  cy->slot_of = malloc(sizeof *cy->slot_of * (size_t)p->nmodes);
+  cy->mode_in = malloc(sizeof *cy->mode_in * (size_t)cy->nslots);
   cy->work = malloc(sizeof(double) * build);
-  if (!cy->maps || !cy->have || !cy->work) {
+  if (!cy->maps || !cy->slot_of || !cy->mode_in || !cy->work) {
     srv_cycle_free(cy);
     return dyn_err_set(err, DYN_ENOMEM, "servo: out of memory for the cycle maps");
   }
+  for (int i = 0; i < p->nmodes; i++) cy->slot_of[i] = -1;
+  for (int i = 0; i < cy->nslots; i++) cy->mode_in[i] = -1;
   cy->enabled = 1;
   return DYN_OK;
 }
@@ -122,10 +130,12 @@ int srv_cycle_init(srv_cycle *cy, const srv_plant *p, const srv_ctrl *c, dyn_err
 void srv_cycle_free(srv_cycle *cy) {
   if (!cy) return;
   free(cy->maps);
-  free(cy->have);
+  free(cy->slot_of);
+  free(cy->mode_in);
   free(cy->work);
   cy->maps = NULL;
-  cy->have = NULL;
+  cy->slot_of = NULL;
+  cy->mode_in = NULL;
   cy->work = NULL;
   cy->enabled = 0;
 }
@@ -279,15 +289,22 @@ static void store_mode(const srv_cycle *cy, const double *w, double *blk) {
   blk[cy->off_ref + N + nsw] = 0.0;
 }
 
-/* The block of mode idx, built on first use. */
+/* The block of mode idx, built on first use (into a free slot, or the
+ * oldest one's when all are taken). */
 static double *mode_block(srv_cycle *cy, srv_plant *p, const int *region, int idx) {
-  double *blk = cy->maps + (size_t)idx * cy->per_mode;
-  if (!cy->have[idx]) {
+  int slot = cy->slot_of[idx];
+  if (slot < 0) {
+    slot = cy->next_slot;
+    cy->next_slot = (slot + 1) % cy->nslots;
+    if (cy->mode_in[slot] >= 0) cy->slot_of[cy->mode_in[slot]] = -1;
+    cy->mode_in[slot] = idx;
+    cy->slot_of[idx] = slot;
+    double *blk = cy->maps + (size_t)slot * cy->per_mode;
+    memset(blk, 0, sizeof(double) * cy->per_mode); /* the padding rows must be zero */
     build_mode(cy, p, region, cy->work);
     store_mode(cy, cy->work, blk);
-    cy->have[idx] = 1;
   }
-  return blk;
+  return cy->maps + (size_t)slot * cy->per_mode;
 }
 
 /* Torque commands u[0..kps-1]: 1 if every |u_i| <= umax (NaN fails); *um

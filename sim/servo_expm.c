@@ -59,23 +59,29 @@ static void solve(double *D, double *N, int n) {
     }
 }
 
-void srv_expm(const double *A, int n, double t, double *E) {
-  double As[ZZ], X[ZZ], T[ZZ], Nm[ZZ], Dm[ZZ];
+/* Squarings srv_expm uses for A t (||A t 2^-s||_inf <= 1/2). */
+static int squarings(const double *A, int n, double t) {
+  double As[ZZ];
+  for (int i = 0; i < n * n; i++) As[i] = A[i] * t;
+  double nrm = norm_inf(As, n);
+  return nrm > 0.5 ? (int)ceil(log2(nrm / 0.5)) : 0;
+}
+
+/* The (6,6) Pade approximant of expm(A t 2^-s) into E. */
+static void pade(const double *A, int n, double t, int s, double *E) {
+  double As[ZZ], X[ZZ], T[ZZ], Dm[ZZ];
   int nn = n * n;
   for (int i = 0; i < nn; i++) As[i] = A[i] * t;
-  double nrm = norm_inf(As, n);
-  int s = 0;
-  if (nrm > 0.5) s = (int)ceil(log2(nrm / 0.5));
   double scale = ldexp(1.0, -s);
   for (int i = 0; i < nn; i++) As[i] *= scale;
   const int q = 6;
   double c = 0.5;
-  memset(Nm, 0, sizeof(double) * nn);
+  memset(E, 0, sizeof(double) * nn);
   memset(Dm, 0, sizeof(double) * nn);
-  for (int i = 0; i < n; i++) Nm[i * n + i] = Dm[i * n + i] = 1.0;
+  for (int i = 0; i < n; i++) E[i * n + i] = Dm[i * n + i] = 1.0;
   memcpy(X, As, sizeof(double) * nn);
   for (int i = 0; i < nn; i++) {
-    Nm[i] += c * X[i];
+    E[i] += c * X[i];
     Dm[i] -= c * X[i];
   }
   for (int k = 2; k <= q; k++) {
@@ -84,14 +90,29 @@ void srv_expm(const double *A, int n, double t, double *E) {
     memcpy(X, T, sizeof(double) * nn);
     double sg = (k % 2 == 0) ? 1.0 : -1.0;
     for (int i = 0; i < nn; i++) {
-      Nm[i] += c * X[i];
+      E[i] += c * X[i];
       Dm[i] += sg * c * X[i];
     }
   }
-  solve(Dm, Nm, n);
+  solve(Dm, E, n);
+}
+
+void srv_expm(const double *A, int n, double t, double *E) {
+  double Nm[ZZ], T[ZZ];
+  int nn = n * n, s = squarings(A, n, t);
+  pade(A, n, t, s, Nm);
   for (int k = 0; k < s; k++) {
     matmul(Nm, Nm, n, T);
     memcpy(Nm, T, sizeof(double) * nn);
   }
   memcpy(E, Nm, sizeof(double) * nn);
+}
+
+int srv_expm_levels(const double *A, int n, double t, int smax, double *L) {
+  int nn = n * n, s = squarings(A, n, t);
+  if (s > smax) return -1;
+  /* the same operations as srv_expm, every intermediate square kept */
+  pade(A, n, t, s, L + (size_t)s * nn);
+  for (int j = s - 1; j >= 0; j--) matmul(L + (size_t)(j + 1) * nn, L + (size_t)(j + 1) * nn, n, L + (size_t)j * nn);
+  return s;
 }

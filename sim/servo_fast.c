@@ -112,6 +112,63 @@ static void memo_put(span *s, double t, const double *x) {
   memcpy(s->mx[k], x, sizeof(double) * s->p->n);
 }
 
+/* The squaring levels of the stretch's mode for a whole step (cached by
+ * mode); *J the deepest level, -1 when there are too many. */
+static const double *levels(span *s, int *J) {
+  srv_plant *p = s->p;
+  int idx = srv_mode_index(p, s->region), slot = idx % SRV_QSLOTS, w = p->n + 2;
+  double *L = p->tmaps + (size_t)slot * (SRV_TLEV_MAX + 1) * w * w;
+  if (p->tkey[slot] != idx + 1) {
+    p->tlev[slot] = srv_expm_levels(s->M, w, p->h_cache, SRV_TLEV_MAX, L);
+    p->tkey[slot] = idx + 1;
+  }
+  *J = p->tlev[slot];
+  return L;
+}
+
+/* x(t) = expm(M t) z for 0 <= t <= h_cache from the levels: t is taken
+ * apart greedily into the level times h 2^-j (each subtraction exact: the
+ * rest stays below twice the next level's time), the level maps applied to
+ * z one by one, and the remainder r < h 2^-J (||M r|| < 1/2) by the Taylor
+ * series on the vector, summed until its terms no longer change the sum. */
+static void propagate(const srv_plant *p, const double *M, const double *L, int J, const double *z, double t,
+                      double *x) {
+  int n = p->n, w = n + 2;
+  double v[SRV_ZMAX], y[SRV_ZMAX], term[SRV_ZMAX], r = t;
+  memcpy(v, z, sizeof(double) * w);
+  for (int j = 0; j <= J && r > 0; j++) {
+    double hj = ldexp(p->h_cache, -j);
+    if (r < hj) continue;
+    const double *E = L + (size_t)j * w * w;
+    for (int i = 0; i < n; i++) { /* rows n, n+1 of a level are those of the identity */
+      double sum = 0;
+      for (int k = 0; k < w; k++) sum += E[i * w + k] * v[k];
+      y[i] = sum;
+    }
+    memcpy(v, y, sizeof(double) * n);
+    r -= hj;
+  }
+  memcpy(x, v, sizeof(double) * n);
+  if (r <= 0) return;
+  memcpy(term, v, sizeof(double) * w);
+  for (int k = 1; k < TAYLOR_MAX; k++) {
+    double big = 0, size = 0;
+    for (int i = 0; i < n; i++) { /* rows n, n+1 of M are zero */
+      double sum = 0;
+      for (int c = 0; c < w; c++) sum += M[i * w + c] * term[c];
+      y[i] = sum * r / k;
+    }
+    for (int i = 0; i < n; i++) {
+      term[i] = y[i];
+      x[i] += y[i];
+      big = fmax(big, fabs(y[i]));
+      size = fmax(size, fabs(x[i]));
+    }
+    term[n] = term[n + 1] = 0.0;
+    if (!(big > 1e-18 * size)) break;
+  }
+}
+
 /* x(t) on the stretch: kept, or expm(M t) z (then kept). */
 static void state_at(span *s, double t, double *x) {
   int n = s->p->n, have = s->nmemo < MEMO ? s->nmemo : MEMO;
@@ -120,9 +177,15 @@ static void state_at(span *s, double t, double *x) {
       memcpy(x, s->mx[k], sizeof(double) * n);
       return;
     }
-  double Phi[SRV_NMAX * SRV_ZMAX];
-  map_at(s->p, s->M, t, Phi);
-  apply(Phi, n, s->z, x);
+  int J;
+  const double *L = t <= s->p->h_cache ? levels(s, &J) : NULL;
+  if (L && J >= 0) {
+    propagate(s->p, s->M, L, J, s->z, t, x);
+  } else {
+    double Phi[SRV_NMAX * SRV_ZMAX];
+    map_at(s->p, s->M, t, Phi);
+    apply(Phi, n, s->z, x);
+  }
   memo_put(s, t, x);
 }
 

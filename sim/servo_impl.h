@@ -25,6 +25,7 @@
 #define SRV_OSC_MAX 64             /* largest osc_reversals */
 #define SRV_QUARTERS 3             /* inner scan points of a step with a switch */
 #define SRV_QSLOTS 16              /* modes with cached scan-point maps */
+#define SRV_TLEV_MAX 30            /* squaring levels kept per mode (||M h|| up to 2^29) */
 
 typedef struct srv_fric {
   int body;
@@ -41,6 +42,7 @@ typedef struct srv_trans {
 
 typedef struct srv_plant {
   int n, nbody, rotary;
+  int axis;              /* SIM_X .. SIM_B, for messages */
   double inertia[3], damping[3];
   double t_current;
   double motor_per_load;  /* motor rad per load unit: 2 pi / lead, or R_g R_w */
@@ -59,6 +61,13 @@ typedef struct srv_plant {
    * matrix exponential. Zeroed by srv_plant_init. */
   int qkey[SRV_QSLOTS];
   double qmap[SRV_QSLOTS][SRV_QUARTERS][SRV_NMAX * SRV_ZMAX];
+  /* The squaring levels expm(M h_cache 2^-j), j = 0..tlev, of recently
+   * switching modes (slot = mode index mod SRV_QSLOTS, tkey = index + 1, 0
+   * empty; tlev -1: more than SRV_TLEV_MAX levels, not used): a state at any
+   * time of a step is a few matrix-vector products with them. tmaps holds
+   * SRV_QSLOTS x (SRV_TLEV_MAX + 1) full (n+2)x(n+2) matrices. */
+  int tkey[SRV_QSLOTS], tlev[SRV_QSLOTS];
+  double *tmaps;
 } srv_plant;
 
 /* Builds the plant of axis a (rotary or linear) and allocates the map cache
@@ -91,6 +100,12 @@ void srv_equilibrium(const srv_plant *p, double s0, int dir, double bc, double *
 /* E = expm(A t) for an n x n row-major matrix (n <= SRV_ZMAX), scaling and
  * squaring with the (6,6) Pade approximant. */
 void srv_expm(const double *A, int n, double t, double *E);
+
+/* The squaring levels of srv_expm(A, n, t): L + j n n = expm(A t 2^-j) for
+ * j = 0..s, s the number of squarings srv_expm takes (level 0 is
+ * srv_expm's result bit for bit). Returns s, or -1 (L untouched) when s >
+ * smax; L must hold (smax + 1) n n doubles. */
+int srv_expm_levels(const double *A, int n, double t, int smax, double *L);
 
 /* Rows 0..n-1 of expm(M h_cache) of the mode `region` (the map [x; u; 1] ->
  * x of one speed-controller step), computed on first use and cached. */
@@ -144,6 +159,7 @@ int srv_first_dir(const double *s, int stride, int n);
 
 #define SRV_CMAX (SRV_NMAX + 4)   /* cycle state zeta = [x; S; wA; wB; 1] */
 #define SRV_KPS_MAX 64            /* longest cycle (speed samples) with a combined map */
+#define SRV_CYCLE_SLOTS 32        /* mode blocks kept at once; a further mode replaces the oldest */
 
 /* Per mode, the kps speed-loop sub-steps of one position cycle with the
  * unsaturated PI in the loop are one linear map of zeta = [x; S; wA; wB; 1]
@@ -170,9 +186,12 @@ typedef struct srv_cycle {
   double clo[SRV_NELEM][3], chi[SRV_NELEM][3]; /* closed regions of switching element q */
   size_t off_e, off_b, off_a, off_ref; /* parts of a mode's block (sim/servo_cycle.c, layout) */
   size_t per_mode;        /* doubles per mode */
-  double *maps;           /* per mode: map, check and bound rows, reference */
+  int nslots;             /* mode blocks held at once (all modes when they fit in SRV_CYCLE_SLOTS) */
+  int next_slot;          /* the slot a new mode takes when all are in use (round robin) */
+  double *maps;           /* per slot: map, check and bound rows, reference */
+  int *slot_of;           /* per mode: its slot, -1 when not built */
+  int *mode_in;           /* per slot: the mode in it, -1 when empty */
   double *work;           /* a map being built (row-major) */
-  unsigned char *have;
   long used;              /* cycles taken with the combined map */
   long exact;             /* of these, cycles whose element rows were evaluated one by one */
 } srv_cycle;

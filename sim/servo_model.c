@@ -66,6 +66,7 @@ int srv_plant_init(srv_plant *p, const sim_axis *a, int axis, double h, dyn_err 
   memset(p, 0, sizeof *p);
   int rc = check_axis(a, axis, err);
   if (rc) return rc;
+  p->axis = axis;
   p->rotary = sim_axis_is_rotary(axis);
   if (p->rotary)
     build_rotary(p, a);
@@ -84,7 +85,8 @@ int srv_plant_init(srv_plant *p, const sim_axis *a, int axis, double h, dyn_err 
   p->h_cache = h;
   p->cache = calloc((size_t)p->nmodes * p->n * (p->n + 2), sizeof *p->cache);
   p->have = calloc((size_t)p->nmodes, 1);
-  if (!p->cache || !p->have) {
+  p->tmaps = malloc(sizeof *p->tmaps * (size_t)SRV_QSLOTS * (SRV_TLEV_MAX + 1) * (p->n + 2) * (p->n + 2));
+  if (!p->cache || !p->have || !p->tmaps) {
     srv_plant_free(p);
     return dyn_err_set(err, DYN_ENOMEM, "servo: %s: out of memory for the mode maps", sim_axis_names[axis]);
   }
@@ -95,8 +97,10 @@ void srv_plant_free(srv_plant *p) {
   if (!p) return;
   free(p->cache);
   free(p->have);
+  free(p->tmaps);
   p->cache = NULL;
   p->have = NULL;
+  p->tmaps = NULL;
 }
 
 int srv_mode_index(const srv_plant *p, const int *region) {

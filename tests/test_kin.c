@@ -465,6 +465,36 @@ static void test_fk_cached(void **state) {
   }
 }
 
+/* sim_ik_cached is sim_ik bit for bit (result, return code and message),
+ * with and without tilts, with and without q_prev, inside and outside the
+ * travel. */
+static void test_ik_cached(void **state) {
+  (void)state;
+  sim_machine m = test_machine(1);
+  int ok = 0;
+  for (int it = 0; it < 400; it++) {
+    if (it % 2) rand_tilts(&m.kin, 5 * DEG);
+    else m.kin.a_tilt_y = m.kin.a_tilt_z = m.kin.b_tilt_x = m.kin.b_tilt_z = 0;
+    m.kin.wp_rot = rand_vec(0.5);
+    sim_kin_cache c;
+    sim_kin_prepare(&m.kin, &c);
+    double q[SIM_NAXES], prev[SIM_NAXES], r1[SIM_NAXES] = {0}, r2[SIM_NAXES] = {0};
+    rand_q(q, -M_PI / 2, M_PI / 2, -2 * M_PI, 2 * M_PI);
+    rand_q(prev, -M_PI / 2, M_PI / 2, -2 * M_PI, 2 * M_PI);
+    sim_vec3 t, k;
+    sim_fk(&m.kin, q, &t, &k);
+    const double *qp = it % 3 ? prev : NULL;
+    dyn_err e1 = {0}, e2 = {0};
+    int rc1 = sim_ik(&m, t, sim_v3_scale(k, 1.7), qp, r1, &e1);
+    int rc2 = sim_ik_cached(&m, &c, t, sim_v3_scale(k, 1.7), qp, r2, &e2);
+    assert_int_equal(rc1, rc2);
+    assert_string_equal(e1.msg, e2.msg);
+    if (rc1 == DYN_OK) assert_memory_equal(r1, r2, sizeof r1);
+    ok += rc1 == DYN_OK;
+  }
+  assert_true(ok > 100); /* most poses are solved, so the results were compared */
+}
+
 /* Without tilts the results are those of the code before the tilts existed,
  * bit for bit (values printed with %a by the previous sim/kin.c, x86-64,
  * glibc): per pose the closed-form tip and axis, the transform product's,
@@ -543,6 +573,7 @@ int main(void) {
       cmocka_unit_test(test_ik_tilted_code_reduces_to_untilted),
       cmocka_unit_test(test_ik_tilted_singular_and_unreachable),
       cmocka_unit_test(test_fk_cached),
+      cmocka_unit_test(test_ik_cached),
       cmocka_unit_test(test_untilted_bit_for_bit),
       cmocka_unit_test(test_tilt_parameters),
   };

@@ -76,4 +76,11 @@ void sim_kin_axis_line(const sim_kinematics *k, int axis, sim_vec3 *point, sim_v
 int sim_ik(const sim_machine *m, sim_vec3 tip, sim_vec3 axis, const double *q_prev, double q[SIM_NAXES],
            dyn_err *err);
 
+/* sim_ik with the per-machine part taken from c, which must have been
+ * prepared (sim_kin_prepare) from m->kin: the same result and errors as
+ * sim_ik(m, ...) bit for bit, without recomputing the set-up rotation on
+ * every call (for paths of many points). */
+int sim_ik_cached(const sim_machine *m, const sim_kin_cache *c, sim_vec3 tip, sim_vec3 axis, const double *q_prev,
+                  double q[SIM_NAXES], dyn_err *err);
+
 #endif
