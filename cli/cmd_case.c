@@ -61,11 +61,12 @@ int cmd_case(int argc, char **argv) {
   int json = 0, c, rc = 0;
   opterr = 0;
   optind = 1;
-  while (!rc && (c = getopt_long(argc, argv, "", lo, NULL)) != -1) {
+  while (!rc && (c = getopt_long(argc, argv, ":", lo, NULL)) != -1) {
     if (c == 's') rc = cli_add_set(&margs, optarg);
     else if (c == 'j') json = 1;
     else if (c == 'h') return fputs(usage, stdout), 0;
-    else return cli_usage_error("case", "unknown or incomplete option '%s'", argv[optind - 1]);
+    else if (c == ':') return cli_usage_error("case", "option '%s' needs a value", argv[optind - 1]);
+    else return cli_usage_error("case", "unknown option '%s'", argv[optind - 1]);
   }
   if (rc) return rc;
   if (optind < argc) margs.case_spec = argv[optind++];

@@ -11,6 +11,7 @@
 
 #include "ce/ce.h"
 #include "cli.h"
+#include "dynacc/readfile.h"
 
 static const char usage[] =
     "usage: dynacc ce weights MATRIX.csv [--json]\n"
@@ -49,10 +50,10 @@ static void m_field(void *s, size_t len, void *data) {
   errno = 0;
   double v = strtod(buf, &end);
   r->col++;
-  if (!n || end == buf || *end || !isfinite(v)) {
+  if (!n || len > n || end == buf || *end || !isfinite(v)) { /* len > n: cut, not the number written */
     if (!r->row_has_text) {
       r->row_has_text = 1;
-      snprintf(r->bad, sizeof r->bad, "%s", buf);
+      dyn_quote(s, len, r->bad, sizeof r->bad);
       r->bad_col = r->col;
     }
     return;
@@ -97,31 +98,39 @@ static void m_row(int c, void *data) {
   r->col = r->nrow = r->row_has_text = 0;
 }
 
+/* Feeds libcsv one line at a time, so that the callbacks know the line. */
+static void parse_lines(struct csv_parser *p, const char *text, size_t len, matrix_reader *r) {
+  size_t pos = 0;
+  while (pos < len && !r->rc) {
+    const char *nl = memchr(text + pos, '\n', len - pos);
+    size_t n = nl ? (size_t)(nl - (text + pos)) + 1 : len - pos;
+    if (csv_parse(p, text + pos, n, m_field, m_row, r) != n)
+      r->rc = dyn_err_set(r->err, DYN_EPARSE, "%s:%d: malformed CSV: %s", r->name, r->line,
+                          csv_strerror(csv_error(p)));
+    pos += n;
+    if (nl) r->line++;
+  }
+}
+
 static int read_matrix(const char *path, matrix_reader *r, dyn_err *err) {
-  FILE *f = fopen(path, "rb");
-  if (!f) return dyn_err_set(err, DYN_EIO, "%s: cannot open: %s", path, strerror(errno));
+  char *text = NULL;
+  size_t len = 0;
+  memset(r, 0, sizeof *r);
+  int rc = dyn_read_text_file(path, DYN_DATA_FILE_MAX, "table", &text, &len, err);
+  if (rc) return rc;
   struct csv_parser p;
   if (csv_init(&p, CSV_STRICT | CSV_STRICT_FINI) != 0) {
-    fclose(f);
+    free(text);
     return dyn_err_set(err, DYN_ENOMEM, "%s: out of memory", path);
   }
-  memset(r, 0, sizeof *r);
   r->name = path;
   r->err = err;
   r->line = 1;
-  char buf[4096];
-  /* one line at a time (fgets), so that the callbacks know the line */
-  while (!r->rc && fgets(buf, sizeof buf, f)) {
-    size_t n = strlen(buf);
-    if (csv_parse(&p, buf, n, m_field, m_row, r) != n)
-      r->rc = dyn_err_set(err, DYN_EPARSE, "%s:%d: malformed CSV: %s", path, r->line, csv_strerror(csv_error(&p)));
-    if (n && buf[n - 1] == '\n') r->line++;
-  }
+  parse_lines(&p, text, len, r);
   if (!r->rc && csv_fini(&p, m_field, m_row, r) != 0)
     r->rc = dyn_err_set(err, DYN_EPARSE, "%s:%d: malformed CSV (an unterminated quote?)", path, r->line);
   csv_free(&p);
-  if (!r->rc && ferror(f)) r->rc = dyn_err_set(err, DYN_EIO, "%s: read error", path);
-  fclose(f);
+  free(text);
   if (!r->rc && r->nrows == 0) r->rc = dyn_err_set(err, DYN_EPARSE, "%s: no numeric rows (one row per factor)", path);
   return r->rc;
 }

@@ -59,6 +59,8 @@ static int parse_option(points_args *a, int c) {
       break;
     case O_THREADS:
       if (cli_parse_double("points", "--threads", optarg, 1, 256, &a->threads)) return CLI_EXIT_USAGE;
+      if (a->threads != floor(a->threads))
+        return cli_usage_error("points", "--threads: %s is not a whole number (allowed 1 .. 256)", optarg);
       break;
     case O_JSON: a->json = 1; break;
     default: return CLI_EXIT_USAGE; /* parse_args handles '?' before */
@@ -82,9 +84,10 @@ static int parse_args(int argc, char **argv, points_args *a, int *help) {
   opterr = 0;
   optind = 1;
   int c, rc = 0;
-  while (!rc && (c = getopt_long(argc, argv, "", lo, NULL)) != -1) {
+  while (!rc && (c = getopt_long(argc, argv, ":", lo, NULL)) != -1) {
     if (c == O_HELP) return fputs(usage, stdout), *help = 1, 0;
-    if (c == '?' || c == ':') return cli_usage_error("points", "unknown or incomplete option '%s'", argv[optind - 1]);
+    if (c == ':') return cli_usage_error("points", "option '%s' needs a value", argv[optind - 1]);
+    if (c == '?') return cli_usage_error("points", "unknown option '%s'", argv[optind - 1]);
     rc = parse_option(a, c);
   }
   if (rc) return rc;

@@ -1,6 +1,7 @@
 /* dynacc post: the axis program of a test piece (inverse kinematics). */
 #include <getopt.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 
 #include "cli.h"
@@ -15,29 +16,38 @@ static const char usage[] =
     "(default 0.5 mm) of tool-tip path and the axis positions from the inverse\n"
     "kinematics, pass,u,x,y,z,i,j,k,X,Y,Z,A,B (mm, deg). Default output: stdout.\n";
 
-typedef struct post_ctx {
-  const sim_machine *m;
-  const sim_toolpath *tp;
-  double step;
-} post_ctx;
+typedef struct post_text {
+  const char *buf;
+  size_t len;
+} post_text;
 
-static int write_post(FILE *out, const void *vctx, dyn_err *err) {
-  const post_ctx *c = vctx;
-  return sim_post_write_csv(out, c->m, c->tp, c->step, err);
+static int write_text(FILE *out, const void *vctx, dyn_err *err) {
+  const post_text *t = vctx;
+  return cli_io_status(fwrite(t->buf, 1, t->len, out) == t->len ? 0 : DYN_EIO, err);
 }
 
+/* The program is made in memory first: the inverse kinematics can fail
+ * half-way (travel, singularity), and then neither the file nor standard
+ * output gets a partial program, nor does the message blame the file. */
 static int run(const sim_machine *m, int piece, double step, const char *out) {
   sim_piece pc;
   sim_toolpath tp = {0};
   dyn_err err;
   dyn_err_clear(&err);
+  char *buf = NULL;
+  size_t len = 0;
   int rc = sim_piece_build(m, piece, &pc, &err);
   if (!rc) rc = sim_toolpath_build(m, &pc, &tp, &err);
+  FILE *mem = rc ? NULL : open_memstream(&buf, &len);
+  if (!rc && !mem) rc = dyn_err_set(&err, DYN_ENOMEM, "post: out of memory");
+  if (!rc) rc = sim_post_write_csv(mem, m, &tp, step, &err);
+  if (mem && fclose(mem) && !rc) rc = dyn_err_set(&err, DYN_ENOMEM, "post: out of memory");
   int exit_code = rc ? cli_fail(&err) : 0;
   if (!rc) {
-    post_ctx ctx = {m, &tp, step};
-    exit_code = cli_write_file(out, write_post, &ctx);
+    post_text t = {buf, len};
+    exit_code = cli_write_file(out, write_text, &t);
   }
+  free(buf);
   sim_toolpath_free(&tp);
   sim_piece_free(&pc);
   return exit_code;
@@ -52,13 +62,14 @@ int cmd_post(int argc, char **argv) {
   double step_mm = 0.5;
   opterr = 0;
   optind = 1;
-  while (!rc && (c = getopt_long(argc, argv, "", lo, NULL)) != -1) {
+  while (!rc && (c = getopt_long(argc, argv, ":", lo, NULL)) != -1) {
     if (c == 's') rc = cli_add_set(&margs, optarg);
     else if (c == 'o') out = optarg;
     else if (c == 'p') rc = cli_parse_piece("post", optarg, &piece);
     else if (c == 't') rc = cli_parse_double("post", "--step-mm", optarg, 0.001, 100, &step_mm);
     else if (c == 'h') return fputs(usage, stdout), 0;
-    else return cli_usage_error("post", "unknown or incomplete option '%s'", argv[optind - 1]);
+    else if (c == ':') return cli_usage_error("post", "option '%s' needs a value", argv[optind - 1]);
+    else return cli_usage_error("post", "unknown option '%s'", argv[optind - 1]);
   }
   if (rc) return rc;
   if (optind < argc) margs.case_spec = argv[optind++];

@@ -9,6 +9,7 @@
 #include <cjson/cJSON.h>
 
 #include "cli.h"
+#include "dynacc/atomic_file.h"
 #include "plot.h"
 #include "sim/sensitivity.h"
 
@@ -39,6 +40,8 @@ static int parse_percent(const char *opt, const char *text, double *out) {
   if (n && buf[n - 1] == '%') buf[n - 1] = '\0';
   double v;
   int rc = cli_parse_double("sensitivity", opt, buf, -90, 900, &v);
+  if (!rc && v == 0) /* a zero change measures nothing and would make every table step 0 */
+    return cli_usage_error("sensitivity", "%s: 0 %% is no change (allowed -90 .. 900 %%, not 0)", opt);
   if (!rc) *out = v / 100.0;
   return rc;
 }
@@ -173,18 +176,35 @@ static int write_json(FILE *out, const void *ctx, dyn_err *err) {
   return cli_io_status(rc, err);
 }
 
+/* The four files of --out DIR are written together: the three text files as
+ * temporary files, then the heat map, then the renames; a failure on the
+ * way leaves none of them. */
 static int write_dir(const char *dir, const sim_sens_table *t) {
-  char path[4096];
-  int rc = 0;
-  if ((rc = cli_make_dir(dir))) return rc;
-  snprintf(path, sizeof path, "%s/sensitivity.md", dir);
-  rc = cli_write_file(path, write_md, t);
-  snprintf(path, sizeof path, "%s/sensitivity.csv", dir);
-  if (!rc) rc = cli_write_file(path, write_csv, t);
-  snprintf(path, sizeof path, "%s/sensitivity.json", dir);
-  if (!rc) rc = cli_write_file(path, write_json, t);
-  snprintf(path, sizeof path, "%s/heatmap.png", dir);
-  if (!rc) rc = plot_heatmap_png(path, t);
+  static const char *const names[3] = {"sensitivity.md", "sensitivity.csv", "sensitivity.json"};
+  static const cli_writer writers[3] = {write_md, write_csv, write_json};
+  char path[3][4096], png[4096];
+  dyn_afile *f[3] = {NULL, NULL, NULL};
+  dyn_err err;
+  dyn_err_clear(&err);
+  int rc = cli_make_dir(dir);
+  for (int i = 0; i < 3 && !rc; i++) {
+    snprintf(path[i], sizeof path[i], "%s/%s", dir, names[i]);
+    if (!(f[i] = dyn_afile_open(path[i], &err))) rc = cli_fail(&err);
+    else if (writers[i](dyn_afile_stream(f[i]), t, &err)) rc = cli_fail(&err);
+  }
+  snprintf(png, sizeof png, "%s/heatmap.png", dir);
+  int png_done = 0;
+  if (!rc) png_done = !(rc = plot_heatmap_png(png, t));
+  int committed[3] = {0, 0, 0};
+  for (int i = 0; i < 3; i++) {
+    if (!rc && f[i] && dyn_afile_commit(f[i], &err)) rc = cli_fail(&err);
+    else if (rc && f[i]) dyn_afile_abort(f[i]);
+    else committed[i] = f[i] != NULL;
+    f[i] = NULL;
+  }
+  for (int i = 0; i < 3 && rc; i++)
+    if (committed[i]) remove(path[i]);
+  if (rc && png_done) remove(png);
   return rc;
 }
 
@@ -209,7 +229,7 @@ static int parse(int argc, char **argv, sens_cli *c) {
   double v;
   opterr = 0;
   optind = 1;
-  while (!rc && (o = getopt_long(argc, argv, "", lo, NULL)) != -1) {
+  while (!rc && (o = getopt_long(argc, argv, ":", lo, NULL)) != -1) {
     switch (o) {
       case O_SET: rc = cli_add_set(&c->margs, optarg); break;
       case O_PIECE:
@@ -229,11 +249,13 @@ static int parse(int argc, char **argv, sens_cli *c) {
         break;
       case O_THR:
         rc = cli_parse_double("sensitivity", "--threads", optarg, 1, 256, &v);
+        if (!rc && v != floor(v)) rc = cli_usage_error("sensitivity", "--threads: %s is not a whole number (allowed 1 .. 256)", optarg);
         c->opts.threads = (int)v;
         break;
       case O_NOCACHE: c->no_cache = 1; break;
       case O_HELP: fputs(usage, stdout); return -1;
-      default: return cli_usage_error("sensitivity", "unknown or incomplete option '%s'", argv[optind - 1]);
+      case ':': return cli_usage_error("sensitivity", "option '%s' needs a value", argv[optind - 1]);
+      default: return cli_usage_error("sensitivity", "unknown option '%s'", argv[optind - 1]);
     }
   }
   if (rc) return rc;

@@ -1,4 +1,5 @@
 /* dynacc simulate: the forward model on a case, per-zone contour error. */
+#include <errno.h>
 #include <getopt.h>
 #include <math.h>
 #include <stdio.h>
@@ -8,6 +9,8 @@
 #include <cjson/cJSON.h>
 
 #include "cli.h"
+#include "dynacc/atomic_file.h"
+#include "sim/caseio.h"
 #include "plot.h"
 #include "sim/meas.h"
 #include "sim/simulate.h"
@@ -33,18 +36,42 @@ static const char usage[] =
     "  --seed N         seed of the noise (default 1); same seed, same noise\n"
     "  --radius MM, --plane P, --direction D   circle test settings (circle.radius_mm, ...)\n";
 
+/* --feed, --radius, --plane, --direction are --set assignments in the order
+ * given, remembered with the option text so that a message names what the
+ * user typed. */
+#define EXTRA_MAX 64
+#define EXTRA_LEN 96
+
 typedef struct sim_cli_opts {
   cli_machine_args margs;
   sim_run_opts run;
   const char *out, *trace, *png;
   int json;
-  char extra[4][96];  /* --feed / --radius / --plane / --direction as --set assignments */
+  char extra[EXTRA_MAX][EXTRA_LEN];   /* "process.feed_mm_min=600" */
+  char label[EXTRA_MAX][2 * EXTRA_LEN]; /* "--feed 600" */
+  int extra_at[EXTRA_MAX];            /* index in margs.sets */
   int nextra;
 } sim_cli_opts;
 
-static int add_extra(sim_cli_opts *o, const char *key, const char *value) {
-  snprintf(o->extra[o->nextra], sizeof o->extra[0], "%s=%s", key, value);
+static int add_extra(sim_cli_opts *o, const char *opt, const char *key, const char *value) {
+  if (o->nextra >= EXTRA_MAX)
+    return cli_usage_error("simulate", "%s: given too often (at most %d of --feed, --radius, --plane, --direction)",
+                           opt, EXTRA_MAX);
+  if (snprintf(o->extra[o->nextra], EXTRA_LEN, "%s=%s", key, value) >= EXTRA_LEN)
+    return cli_usage_error("simulate", "%s: the value is too long (%zu characters)", opt, strlen(value));
+  snprintf(o->label[o->nextra], sizeof o->label[0], "%s %s: %s", opt, value, key);
+  o->extra_at[o->nextra] = o->margs.nsets;
   return cli_add_set(&o->margs, o->extra[o->nextra++]);
+}
+
+static int parse_seed(const char *text, unsigned long *seed) {
+  char *end;
+  errno = 0;
+  unsigned long long v = strtoull(text, &end, 10);
+  if (!*text || *end || errno || text[0] == '-' || text[0] == '+' || v > 4294967295ULL)
+    return cli_usage_error("simulate", "--seed: '%s' is not a whole number (allowed 0 .. 4294967295)", text);
+  *seed = (unsigned long)v;
+  return 0;
 }
 
 static int parse(int argc, char **argv, sim_cli_opts *o) {
@@ -59,13 +86,13 @@ static int parse(int argc, char **argv, sim_cli_opts *o) {
   double v;
   opterr = 0;
   optind = 1;
-  while (!rc && (c = getopt_long(argc, argv, "", lo, NULL)) != -1) {
+  while (!rc && (c = getopt_long(argc, argv, ":", lo, NULL)) != -1) {
     switch (c) {
       case O_SET: rc = cli_add_set(&o->margs, optarg); break;
-      case O_FEED: rc = add_extra(o, "process.feed_mm_min", optarg); break;
-      case O_RADIUS: rc = add_extra(o, "circle.radius_mm", optarg); break;
-      case O_PLANE: rc = add_extra(o, "circle.plane", optarg); break;
-      case O_DIR: rc = add_extra(o, "circle.direction", optarg); break;
+      case O_FEED: rc = add_extra(o, "--feed", "process.feed_mm_min", optarg); break;
+      case O_RADIUS: rc = add_extra(o, "--radius", "circle.radius_mm", optarg); break;
+      case O_PLANE: rc = add_extra(o, "--plane", "circle.plane", optarg); break;
+      case O_DIR: rc = add_extra(o, "--direction", "circle.direction", optarg); break;
       case O_OUT: o->out = optarg; break;
       case O_JSON: o->json = 1; break;
       case O_TRACE: o->trace = optarg; o->run.keep_motion = 1; break;
@@ -75,19 +102,43 @@ static int parse(int argc, char **argv, sim_cli_opts *o) {
         rc = cli_parse_double("simulate", "--noise-um", optarg, 0, 1000, &v);
         o->run.noise = v * 1e-6;
         break;
-      case O_SEED:
-        rc = cli_parse_double("simulate", "--seed", optarg, 0, 4294967295.0, &v);
-        if (!rc && v != floor(v)) rc = cli_usage_error("simulate", "--seed: %s is not a whole number", optarg);
-        o->run.seed = (unsigned long)v;
-        break;
+      case O_SEED: rc = parse_seed(optarg, &o->run.seed); break;
       case O_PIECE: rc = cli_parse_piece("simulate", optarg, &o->run.piece); break;
       case O_HELP: fputs(usage, stdout); return -1;
-      default: return cli_usage_error("simulate", "unknown or incomplete option '%s'", argv[optind - 1]);
+      case ':': return cli_usage_error("simulate", "option '%s' needs a value", argv[optind - 1]);
+      default: return cli_usage_error("simulate", "unknown option '%s'", argv[optind - 1]);
     }
   }
   if (rc) return rc;
   if (optind < argc) o->margs.case_spec = argv[optind++];
   if (optind < argc) return cli_usage_error("simulate", "unexpected argument '%s'", argv[optind]);
+  const char *paths[3] = {o->out, o->trace, o->png};
+  static const char *const names[3] = {"--out", "--trace", "--png"};
+  for (int i = 0; i < 3; i++)
+    for (int j = i + 1; j < 3; j++)
+      if (paths[i] && paths[j] && strcmp(paths[i], paths[j]) == 0 && strcmp(paths[i], "-") != 0)
+        return cli_usage_error("simulate", "%s and %s name the same file '%s'", names[i], names[j], paths[i]);
+  return 0;
+}
+
+/* cli_load_machine, with the message of a failing --feed/--radius/... naming
+ * that option instead of the --set it stands for. */
+static int load_machine(const sim_cli_opts *o, sim_machine *m) {
+  dyn_err err;
+  dyn_err_clear(&err);
+  if (sim_case_load(o->margs.case_spec, m, &err)) return cli_fail(&err);
+  for (int i = 0; i < o->margs.nsets; i++) {
+    if (!sim_case_apply_set(m, o->margs.sets[i], &err)) continue;
+    for (int k = 0; k < o->nextra; k++) {
+      char prefix[EXTRA_LEN + 8];
+      snprintf(prefix, sizeof prefix, "--set %s: ", o->extra[k]);
+      if (o->extra_at[k] != i || strncmp(err.msg, prefix, strlen(prefix)) != 0) continue;
+      char rest[DYN_ERR_MSG_MAX];
+      snprintf(rest, sizeof rest, "%s", err.msg + strlen(prefix));
+      dyn_err_set(&err, err.code, "%s: %s", o->label[k], rest);
+    }
+    return cli_fail(&err);
+  }
   return 0;
 }
 
@@ -152,11 +203,68 @@ static int write_trace(FILE *out, const void *ctx, dyn_err *err) {
   return cli_io_status(sim_trace_write_csv(out, ctx), err);
 }
 
-static int write_outputs(const sim_machine *m, const sim_cli_opts *o, const sim_result *r) {
-  int rc = 0;
-  if (o->out) rc = cli_write_file(o->out, write_meas, r);
-  if (!rc && o->trace) rc = cli_write_file(o->trace, write_trace, r);
-  if (!rc && o->png) rc = plot_contour_png(o->png, m, r);
+/* The output files of one run: --out and --trace are opened (as temporary
+ * files beside their targets) and --png's place is tried before the
+ * simulation, so that a path that cannot be written fails at once; they are
+ * renamed onto their targets only when every output was written. A failed
+ * run leaves none of them behind. */
+typedef struct out_files {
+  dyn_afile *out, *trace;
+} out_files;
+
+static void abort_outputs(out_files *f) {
+  dyn_afile_abort(f->out);
+  dyn_afile_abort(f->trace);
+  f->out = f->trace = NULL;
+}
+
+static int open_one(const char *path, dyn_afile **f) {
+  dyn_err err;
+  dyn_err_clear(&err);
+  *f = NULL;
+  if (!path || strcmp(path, "-") == 0) return 0;
+  if (!(*f = dyn_afile_open(path, &err))) return cli_fail(&err);
+  return 0;
+}
+
+static int open_outputs(const sim_cli_opts *o, out_files *f) {
+  dyn_afile *probe = NULL;
+  int rc = open_one(o->out, &f->out);
+  if (!rc) rc = open_one(o->trace, &f->trace);
+  if (!rc) rc = open_one(o->png, &probe);
+  dyn_afile_abort(probe);
+  if (rc) abort_outputs(f);
+  return rc;
+}
+
+static int write_one(dyn_afile *f, const char *path, cli_writer writer, const void *ctx) {
+  if (!path) return 0;
+  dyn_err err;
+  dyn_err_clear(&err);
+  FILE *s = f ? dyn_afile_stream(f) : stdout;
+  if (writer(s, ctx, &err) == 0 && (f || fflush(stdout) == 0)) return 0;
+  if (!err.msg[0]) dyn_err_set(&err, DYN_EIO, "write error");
+  dyn_err_prefix(&err, "%s", path);
+  return cli_fail(&err);
+}
+
+static int commit_one(dyn_afile **f) {
+  dyn_err err;
+  dyn_err_clear(&err);
+  int rc = *f && dyn_afile_commit(*f, &err) ? cli_fail(&err) : 0;
+  *f = NULL;
+  return rc;
+}
+
+static int write_outputs(const sim_machine *m, const sim_cli_opts *o, const sim_result *r, out_files *f) {
+  int rc = write_one(f->out, o->out, write_meas, r);
+  if (!rc) rc = write_one(f->trace, o->trace, write_trace, r);
+  int png_done = 0;
+  if (!rc && o->png) png_done = !(rc = plot_contour_png(o->png, m, r));
+  if (!rc) rc = commit_one(&f->out);
+  if (!rc) rc = commit_one(&f->trace);
+  if (rc && png_done) remove(o->png); /* a later rename failed: nothing of this run stays */
+  abort_outputs(f);
   return rc;
 }
 
@@ -167,15 +275,18 @@ int cmd_simulate(int argc, char **argv) {
   int rc = parse(argc, argv, &o);
   if (rc) return rc < 0 ? 0 : rc;
   sim_machine m;
-  if ((rc = cli_load_machine(&o.margs, &m))) return rc;
+  if ((rc = load_machine(&o, &m))) return rc;
+  out_files f = {0};
+  if ((rc = open_outputs(&o, &f))) return rc;
   sim_result r;
   dyn_err err;
   dyn_err_clear(&err);
   if (sim_run(&m, &o.run, &r, &err)) {
+    abort_outputs(&f);
     sim_result_free(&r);
     return cli_fail(&err);
   }
-  rc = write_outputs(&m, &o, &r);
+  rc = write_outputs(&m, &o, &r, &f);
   if (!rc) {
     if (o.json) print_json(&m, &o, &r);
     else print_table(&m, &o, &r);

@@ -8,6 +8,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "dynacc/readfile.h"
 #include "ident/tune.h"
 
 const tune_md_def tune_md_defs[TUNE_MD_NKNOWN] = {
@@ -110,7 +111,9 @@ static int md_err(dyn_err *err, const md_line *l, int code, const char *fmt, ...
   va_start(ap, fmt);
   vsnprintf(msg, sizeof msg, fmt, ap);
   va_end(ap);
-  dyn_err_set(err, code, "%s:%d: $MA_%s: %s", l->file, l->line, l->d->name, msg);
+  char quoted[DYN_ERR_MSG_MAX];
+  dyn_quote(msg, (size_t)-1, quoted, sizeof quoted); /* the line's text may be binary */
+  dyn_err_set(err, code, "%s:%d: $MA_%s: %s", l->file, l->line, l->d->name, quoted);
   return code;
 }
 
@@ -176,7 +179,8 @@ static int parse_value(const md_line *l, const char *s, int axis, double *value,
   while (n && (s[n - 1] == ' ' || s[n - 1] == '\t')) n--;
   if (!n) return md_err(err, l, DYN_EPARSE, "missing the value (allowed %s)", al);
   char buf[128];
-  snprintf(buf, sizeof buf, "%.*s", (int)(n < 127 ? n : 127), s);
+  if (n >= sizeof buf) return md_err(err, l, DYN_EPARSE, "the value is longer than %zu characters (allowed %s)", sizeof buf - 1, al);
+  snprintf(buf, sizeof buf, "%.*s", (int)n, s);
   char *end;
   errno = 0;
   double v = strtod(buf, &end);
@@ -241,6 +245,8 @@ int tune_md_read_text(const char *text, size_t len, const char *name, const tune
                       dyn_err *err) {
   if (!text || !map || !md) return dyn_err_set(err, DYN_EINVAL, "tune_md_read_text: NULL argument");
   memset(md, 0, sizeof *md);
+  int bad = dyn_check_text(text, len, name ? name : "<text>", "machine-data listing", err);
+  if (bad) return bad;
   md_line l = {name ? name : "<text>", 0, NULL};
   char buf[1024];
   size_t i = 0;
@@ -268,27 +274,18 @@ int tune_md_read_text(const char *text, size_t len, const char *name, const tune
 
 int tune_md_read_file(const char *path, const tune_axis_map *map, tune_md *md, dyn_err *err) {
   if (!path) return dyn_err_set(err, DYN_EINVAL, "tune_md_read_file: NULL path");
-  FILE *f = fopen(path, "rb");
-  if (!f) return dyn_err_set(err, DYN_EIO, "%s: cannot open: %s", path, strerror(errno));
-  size_t cap = 1 << 16, n = 0;
-  char *buf = malloc(cap);
-  while (buf) {
-    n += fread(buf + n, 1, cap - n, f);
-    if (n < cap) break;
-    char *nb = realloc(buf, cap * 2);
-    if (!nb) {
-      free(buf);
-      buf = NULL;
-      break;
-    }
-    buf = nb;
-    cap *= 2;
-  }
-  int bad = ferror(f);
-  fclose(f);
-  if (!buf) return dyn_err_set(err, DYN_ENOMEM, "%s: out of memory", path);
-  int rc = bad ? dyn_err_set(err, DYN_EIO, "%s: read error", path) : tune_md_read_text(buf, n, path, map, md, err);
+  char *buf = NULL;
+  size_t n = 0;
+  int rc = dyn_read_text_file(path, DYN_DATA_FILE_MAX, "machine-data listing", &buf, &n, err);
+  if (!rc) rc = tune_md_read_text(buf, n, path, map, md, err);
   free(buf);
+  /* a listing that sets nothing this program knows is the wrong file or the
+   * wrong --axis-map: using it would silently take the design as "old" */
+  if (!rc && md->nknown == 0)
+    rc = dyn_err_set(err, DYN_EINVAL,
+                     "%s: no machine data of a mapped axis found (%d lines, %d with other content; allowed: lines "
+                     "like N32200 $MA_POSCTRL_GAIN[0,AX1]=2.6 whose axes are in --axis-map)",
+                     path, md->nlines, md->nignored);
   return rc;
 }
 

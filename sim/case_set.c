@@ -74,17 +74,28 @@ void sim_case_nearest(const char *name, const char *cand, const char **best, int
   *best_dist = d;
 }
 
-/* " (did you mean 'kv'?)" for the nearest parameter of the group that
- * applies to the axis, or "" */
-static void suggest_param(const char *group, int axis, const char *name, char *buf, size_t n) {
+void sim_case_param_hint(const char *group, int axis, const char *key, char *buf, size_t n) {
+  if (!n) return;
   const char *best = NULL;
   int dist = 1 << 30;
   for (const sim_param_desc *p = sim_param_table; p->name; p++)
-    if (strcmp(p->group, group) == 0 && sim_param_applies(p, axis)) sim_case_nearest(name, p->name, &best, &dist);
-  if (best)
+    if (strcmp(p->group, group) == 0 && sim_param_applies(p, axis)) sim_case_nearest(key, p->name, &best, &dist);
+  if (best) {
     snprintf(buf, n, " (did you mean '%s'?)", best);
-  else
-    buf[0] = '\0';
+    return;
+  }
+  size_t used = (size_t)snprintf(buf, n, " (allowed");
+  const char *sep = " ";
+  for (const sim_param_desc *p = sim_param_table; p->name && used < n; p++) {
+    if (strcmp(p->group, group) != 0 || !sim_param_applies(p, axis)) continue;
+    if (used + strlen(p->name) + 8 > n) {
+      used += (size_t)snprintf(buf + used, n - used, ", ...");
+      break;
+    }
+    used += (size_t)snprintf(buf + used, n - used, "%s%s", sep, p->name);
+    sep = ", ";
+  }
+  if (used < n) snprintf(buf + used, n - used, ")");
 }
 
 /* ---- enums, text, allowed ---------------------------------------------- */
@@ -315,8 +326,8 @@ int sim_case_apply_set(sim_machine *m, const char *assignment, dyn_err *err) {
   int ax = axis < 0 ? SIM_X : axis; /* ignored for non-axis groups */
   const sim_param_desc *p = sim_param_find(group, s.param);
   if (!p) {
-    char hint[160];
-    suggest_param(group, ax, s.param, hint, sizeof hint);
+    char hint[700];
+    sim_case_param_hint(group, ax, s.param, hint, sizeof hint);
     return dyn_err_set(err, DYN_EINVAL, "--set %s: unknown parameter '%s'%s", assignment, s.param, hint);
   }
   sim_machine trial = *m;

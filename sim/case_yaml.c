@@ -16,6 +16,7 @@
 #include <yaml.h>
 
 #include "dynacc/embedded.h"
+#include "dynacc/readfile.h"
 
 #define AXIS_GROUP "axis"
 #define AXES_KEY "axes"
@@ -24,6 +25,7 @@
 #define EMBEDDED_PREFIX "embedded:"
 #define DEFAULT_CASE "default.yaml"
 #define BASE_DEPTH_MAX 32
+#define FLOW_DEPTH_MAX 32 /* [ and { nesting; libyaml slows down quadratically with it */
 
 #ifndef PATH_MAX
 #define PATH_MAX 4096
@@ -100,44 +102,10 @@ static const char *embedded_list(char *buf, size_t n) {
   return buf;
 }
 
-/* Reads a whole file into a new NUL-terminated buffer (caller frees). */
-static int read_whole_file(const char *path, char **text, size_t *len, char *why, size_t nwhy) {
-  FILE *f = fopen(path, "rb");
-  if (!f) {
-    snprintf(why, nwhy, "%s", strerror(errno));
-    return DYN_EIO;
-  }
-  size_t cap = 4096, n = 0;
-  char *buf = malloc(cap);
-  int rc = buf ? DYN_OK : DYN_ENOMEM;
-  while (rc == DYN_OK) {
-    if (n + 1 >= cap) {
-      char *bigger = realloc(buf, cap * 2);
-      if (!bigger) {
-        rc = DYN_ENOMEM;
-        break;
-      }
-      buf = bigger;
-      cap *= 2;
-    }
-    size_t got = fread(buf + n, 1, cap - 1 - n, f);
-    n += got;
-    if (got == 0) {
-      if (ferror(f)) rc = DYN_EIO;
-      break;
-    }
-  }
-  if (rc == DYN_EIO) snprintf(why, nwhy, "%s", strerror(errno ? errno : EIO));
-  if (rc == DYN_ENOMEM) snprintf(why, nwhy, "out of memory");
-  fclose(f);
-  if (rc) {
-    free(buf);
-    return rc;
-  }
-  buf[n] = '\0';
-  *text = buf;
-  *len = n;
-  return DYN_OK;
+/* Reads a case file (bounded: DYN_CASE_FILE_MAX) into a new NUL-terminated
+ * buffer (caller frees); the message names the file. */
+static int read_whole_file(const char *path, char **text, size_t *len, dyn_err *err) {
+  return dyn_read_text_file(path, DYN_CASE_FILE_MAX, "case file", text, len, err);
 }
 
 /* ---- parsing ----------------------------------------------------------- */
@@ -162,9 +130,43 @@ static int syntax_error(const yaml_parser_t *p, const char *text, size_t len, co
                      (size_t)p->problem_mark.line + 1, problem, (size_t)p->problem_mark.column + 1);
 }
 
+/* Refuses [ { nesting deeper than FLOW_DEPTH_MAX before libyaml sees it (its
+ * time grows with the square of the depth: 100000 '[' take half a minute).
+ * A light scan: quoted scalars and comments are skipped, which is all that
+ * can hide a bracket; block nesting is bounded by the file size. */
+static int check_flow_depth(const char *text, size_t len, const char *display, dyn_err *err) {
+  int depth = 0;
+  size_t line = 1;
+  char quote = 0;
+  for (size_t i = 0; i < len; i++) {
+    char c = text[i];
+    if (c == '\n') line++;
+    if (quote) {
+      if (c == '\\' && quote == '"' && i + 1 < len) i++;
+      else if (c == quote) quote = 0;
+      continue;
+    }
+    if (c == '#' && (i == 0 || text[i - 1] == ' ' || text[i - 1] == '\t' || text[i - 1] == '\n')) {
+      while (i + 1 < len && text[i + 1] != '\n') i++;
+    } else if (c == '"' || c == '\'') {
+      quote = c;
+    } else if (c == '[' || c == '{') {
+      if (++depth > FLOW_DEPTH_MAX)
+        return dyn_err_set(err, DYN_EPARSE, "%s:%zu: '[' or '{' nested deeper than %d levels (allowed at most %d)",
+                           display, line, FLOW_DEPTH_MAX, FLOW_DEPTH_MAX);
+    } else if ((c == ']' || c == '}') && depth > 0) {
+      depth--;
+    }
+  }
+  return DYN_OK;
+}
+
 /* Parses the one document of TEXT into d->doc (the caller deletes it on
  * success). A second document is refused: it would be silently ignored. */
 static int parse_text(const char *text, size_t len, case_doc *d, dyn_err *err) {
+  int bad = dyn_check_text(text, len, d->display, "case file", err);
+  if (!bad) bad = check_flow_depth(text, len, d->display, err);
+  if (bad) return bad;
   yaml_parser_t parser;
   if (!yaml_parser_initialize(&parser)) return dyn_err_set(err, DYN_ENOMEM, "%s: out of memory", d->display);
   yaml_parser_set_input_string(&parser, (const unsigned char *)text, len);
@@ -195,13 +197,19 @@ static int parse_text(const char *text, size_t len, case_doc *d, dyn_err *err) {
 }
 
 /* Keys of a mapping must be plain names and unique. PREFIX "" for the top
- * level, else "process", "axes", "axes.X". */
-static int check_keys(case_doc *d, const yaml_node_t *map, const char *prefix, dyn_err *err) {
+ * level, else "process", "axes", "axes.X". The check stops at the first key
+ * that known() refuses (the caller's loop reports it in file order): the
+ * keys before it are known and unique, so the pairwise comparison costs at
+ * most (known names)^2, however many keys a hostile file holds. */
+typedef int (*key_known_fn)(const char *key, const void *ctx);
+static int check_keys(case_doc *d, const yaml_node_t *map, const char *prefix, key_known_fn known, const void *ctx,
+                      dyn_err *err) {
   for (yaml_node_pair_t *a = map->data.mapping.pairs.start; a < map->data.mapping.pairs.top; a++) {
     const yaml_node_t *ka = node(d, a->key);
     if (ka->type != YAML_SCALAR_NODE)
       return dyn_err_set(err, DYN_EINVAL, "%s:%zu: %s%skeys must be plain names, found %s", d->display,
                          line_of(ka), prefix, *prefix ? ": " : "", kind_name(ka));
+    if (!known(scalar_text(ka), ctx)) return DYN_OK;
     for (yaml_node_pair_t *b = map->data.mapping.pairs.start; b < a; b++) {
       const yaml_node_t *kb = node(d, b->key);
       if (strcmp(scalar_text(ka), scalar_text(kb)) == 0)
@@ -211,6 +219,8 @@ static int check_keys(case_doc *d, const yaml_node_t *map, const char *prefix, d
   }
   return DYN_OK;
 }
+
+static int param_known(const char *key, const void *group) { return sim_param_find(group, key) != NULL; }
 
 static int expect_mapping(case_doc *d, const yaml_node_t *n, const char *field, const char *what, dyn_err *err) {
   if (n->type == YAML_MAPPING_NODE) return DYN_OK;
@@ -244,24 +254,12 @@ static int apply_value(load_ctx *c, case_doc *d, const sim_param_desc *p, int ax
   return DYN_OK;
 }
 
-/* " (did you mean 'kv'?)" or "" */
-static void param_hint(const char *group, int axis, const char *key, char *buf, size_t n) {
-  const char *best = NULL;
-  int dist = 1 << 30;
-  for (const sim_param_desc *p = sim_param_table; p->name; p++)
-    if (strcmp(p->group, group) == 0 && sim_param_applies(p, axis)) sim_case_nearest(key, p->name, &best, &dist);
-  if (best)
-    snprintf(buf, n, " (did you mean '%s'?)", best);
-  else
-    snprintf(buf, n, " (the parameters are listed in docs/case-format.md)");
-}
-
 /* One group mapping: GROUP is the table group ("process", "axis"), PREFIX
  * the field prefix in messages ("process", "axes.X"). */
 static int apply_group(load_ctx *c, case_doc *d, const char *group, int axis, const yaml_node_t *map,
                        const char *prefix) {
   int rc = expect_mapping(d, map, prefix, "parameter names to values", c->err);
-  if (!rc) rc = check_keys(d, map, prefix, c->err);
+  if (!rc) rc = check_keys(d, map, prefix, param_known, group, c->err);
   for (yaml_node_pair_t *pr = map->data.mapping.pairs.start; !rc && pr < map->data.mapping.pairs.top; pr++) {
     const yaml_node_t *k = node(d, pr->key), *v = node(d, pr->value);
     const char *key = scalar_text(k);
@@ -269,8 +267,8 @@ static int apply_group(load_ctx *c, case_doc *d, const char *group, int axis, co
     snprintf(field, sizeof field, "%s.%s", prefix, key);
     const sim_param_desc *p = sim_param_find(group, key);
     if (!p) {
-      char hint[160];
-      param_hint(group, axis, key, hint, sizeof hint);
+      char hint[700];
+      sim_case_param_hint(group, axis, key, hint, sizeof hint);
       return fail_at(c->err, DYN_EINVAL, d, k, field, "unknown parameter%s", hint);
     }
     if (!sim_param_applies(p, axis))
@@ -287,9 +285,14 @@ static int axis_index(const char *name) {
   return -1;
 }
 
+static int axis_known(const char *key, const void *ctx) {
+  (void)ctx;
+  return axis_index(key) >= 0;
+}
+
 static int apply_axes(load_ctx *c, case_doc *d, const yaml_node_t *map) {
   int rc = expect_mapping(d, map, AXES_KEY, "axis names (X, Y, Z, A, B)", c->err);
-  if (!rc) rc = check_keys(d, map, AXES_KEY, c->err);
+  if (!rc) rc = check_keys(d, map, AXES_KEY, axis_known, NULL, c->err);
   for (yaml_node_pair_t *pr = map->data.mapping.pairs.start; !rc && pr < map->data.mapping.pairs.top; pr++) {
     const yaml_node_t *k = node(d, pr->key), *v = node(d, pr->value);
     char field[256];
@@ -423,13 +426,20 @@ static int load_base(load_ctx *c, case_doc *d, const yaml_node_t *v) {
     const char *text = dyn_embedded_find(path + strlen(EMBEDDED_PREFIX), &len);
     return load_doc(c, text, len, &link);
   }
-  char *text = NULL, why[256];
+  char *text = NULL;
   size_t len = 0;
-  int rc = read_whole_file(path, &text, &len, why, sizeof why);
-  if (rc) return fail_at(c->err, rc, d, v, BASE_KEY, "cannot read '%s': %s", path, why);
+  dyn_err e;
+  dyn_err_clear(&e);
+  int rc = read_whole_file(path, &text, &len, &e);
+  if (rc) return fail_at(c->err, rc, d, v, BASE_KEY, "%s", e.msg);
   rc = load_doc(c, text, len, &link);
   free(text);
   return rc;
+}
+
+static int top_known(const char *key, const void *ctx) {
+  (void)ctx;
+  return !strcmp(key, BASE_KEY) || !strcmp(key, NAME_KEY) || !strcmp(key, AXES_KEY) || is_top_group(key);
 }
 
 /* Pass 1: keys valid and unique, and the base: node if there is one. */
@@ -438,7 +448,7 @@ static int scan_top(load_ctx *c, case_doc *d, const yaml_node_t *root, const yam
   if (root->type != YAML_MAPPING_NODE)
     return dyn_err_set(c->err, DYN_EINVAL, "%s:%zu: expected a mapping with %s, the groups and %s at the top, found %s",
                        d->display, line_of(root), NAME_KEY, AXES_KEY, kind_name(root));
-  int rc = check_keys(d, root, "", c->err);
+  int rc = check_keys(d, root, "", top_known, NULL, c->err);
   for (yaml_node_pair_t *pr = root->data.mapping.pairs.start; !rc && pr < root->data.mapping.pairs.top; pr++) {
     const yaml_node_t *k = node(d, pr->key);
     const char *key = scalar_text(k);
@@ -569,10 +579,10 @@ int sim_case_load_text(const char *text, size_t len, const char *source_name, si
 
 int sim_case_load_file(const char *path, sim_machine *m, dyn_err *err) {
   if (!path || !m) return dyn_err_set(err, DYN_EINVAL, "sim_case_load_file: NULL argument");
-  char *text = NULL, why[256];
+  char *text = NULL;
   size_t len = 0;
-  int rc = read_whole_file(path, &text, &len, why, sizeof why);
-  if (rc) return dyn_err_set(err, rc, "%s: cannot read the case file: %s", path, why);
+  int rc = read_whole_file(path, &text, &len, err);
+  if (rc) return rc;
   rc = load_top(text, len, path, m, err);
   free(text);
   return rc;

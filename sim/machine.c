@@ -208,35 +208,52 @@ int sim_param_set(sim_machine *m, const sim_param_desc *p, int axis, double v, d
 double sim_axis_kvp_eff(const sim_axis *a) { return a->kvp * a->vel_loop; }
 double sim_axis_ti_eff(const sim_axis *a) { return a->ti * (2.0 - a->vel_loop); }
 
-static int check_axis(const sim_axis *a, const char *name, dyn_err *err) {
+/* The relations between one axis' parameters, in its edge unit (mm, deg). */
+static int check_axis(const sim_axis *a, int ax, dyn_err *err) {
+  const char *name = sim_axis_names[ax], *unit = sim_axis_is_rotary(ax) ? "deg" : "mm";
+  double k = sim_axis_is_rotary(ax) ? 180.0 / M_PI : 1e3;
   if (!(a->travel_min < a->travel_max))
-    return dyn_err_set(err, DYN_ERANGE, "axes.%s.travel_min: must be below axes.%s.travel_max", name, name);
+    return dyn_err_set(err, DYN_ERANGE, "axes.%s.travel_min: %g %s must be below axes.%s.travel_max = %g %s", name,
+                       a->travel_min * k, unit, name, a->travel_max * k, unit);
   double travel = a->travel_max - a->travel_min;
   if (a->backlash >= travel)
-    return dyn_err_set(err, DYN_ERANGE, "axes.%s.backlash: larger than the axis travel", name);
+    return dyn_err_set(err, DYN_ERANGE, "axes.%s.backlash: %g %s is not below the axis travel (allowed 0 .. below %g %s)",
+                       name, a->backlash * k, unit, travel * k, unit);
   if (a->backlash_comp >= travel)
-    return dyn_err_set(err, DYN_ERANGE, "axes.%s.backlash_comp: larger than the axis travel", name);
+    return dyn_err_set(err, DYN_ERANGE,
+                       "axes.%s.backlash_comp: %g %s is not below the axis travel (allowed 0 .. below %g %s)", name,
+                       a->backlash_comp * k, unit, travel * k, unit);
   return DYN_OK;
 }
 
 int sim_machine_check(const sim_machine *m, dyn_err *err) {
   for (int i = 0; i < SIM_NAXES; i++) {
-    int rc = check_axis(&m->axis[i], sim_axis_names[i], err);
+    int rc = check_axis(&m->axis[i], i, err);
     if (rc) return rc;
   }
   if (m->proc.flute_length <= 0 || m->proc.cutter_diameter <= 0)
     return dyn_err_set(err, DYN_ERANGE, "process: cutter dimensions must be positive");
   if (m->ctl.posctrl_cycle > m->ctl.ipo_cycle * (1 + 1e-12))
-    return dyn_err_set(err, DYN_ERANGE, "controller.posctrl_cycle_ms: longer than the interpolation cycle");
+    return dyn_err_set(err, DYN_ERANGE,
+                       "controller.posctrl_cycle_ms: %g ms is longer than the interpolation cycle (allowed at most "
+                       "controller.ipo_cycle_ms = %g ms)",
+                       m->ctl.posctrl_cycle * 1e3, m->ctl.ipo_cycle * 1e3);
   if (m->ctl.speedctrl_cycle > m->ctl.posctrl_cycle * (1 + 1e-12))
-    return dyn_err_set(err, DYN_ERANGE, "controller.speedctrl_cycle_us: longer than the position-control cycle");
+    return dyn_err_set(err, DYN_ERANGE,
+                       "controller.speedctrl_cycle_us: %g us is longer than the position-control cycle (allowed at "
+                       "most controller.posctrl_cycle_ms = %g ms)",
+                       m->ctl.speedctrl_cycle * 1e6, m->ctl.posctrl_cycle * 1e3);
   double r = m->ctl.posctrl_cycle / m->ctl.speedctrl_cycle;
   if (fabs(r - floor(r + 0.5)) > 1e-9)
     return dyn_err_set(err, DYN_ERANGE,
-                       "controller.posctrl_cycle_ms: must be a whole multiple of the speed-control cycle");
+                       "controller.posctrl_cycle_ms: %g ms must be a whole multiple of the speed-control cycle "
+                       "controller.speedctrl_cycle_us = %g us",
+                       m->ctl.posctrl_cycle * 1e3, m->ctl.speedctrl_cycle * 1e6);
   r = m->ctl.ipo_cycle / m->ctl.posctrl_cycle;
   if (fabs(r - floor(r + 0.5)) > 1e-9)
     return dyn_err_set(err, DYN_ERANGE,
-                       "controller.ipo_cycle_ms: must be a whole multiple of the position-control cycle");
+                       "controller.ipo_cycle_ms: %g ms must be a whole multiple of the position-control cycle "
+                       "controller.posctrl_cycle_ms = %g ms",
+                       m->ctl.ipo_cycle * 1e3, m->ctl.posctrl_cycle * 1e3);
   return DYN_OK;
 }

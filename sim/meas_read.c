@@ -3,12 +3,14 @@
  * meaning: columns, numbers, units, plan points. Errors name FILE:LINE and
  * the column. */
 #include <csv.h>
+#include <ctype.h>
 #include <errno.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
+#include "dynacc/readfile.h"
 #include "dynacc/status.h"
 #include "sim/geom.h"
 #include "sim/meas.h"
@@ -33,6 +35,9 @@ typedef struct reader {
   int ncols;                      /* fields of the header */
   char field[MAX_FIELDS][FIELD_MAX];
   int nf;
+  int long_field;                 /* 1-based field of this row longer than FIELD_MAX - 1, 0 = none */
+  int odd_field;                  /* 1-based field of this row with a byte outside printable ASCII, 0 = none */
+  char odd_text[96];              /* that field, quoted */
   int surf_lo, surf_hi;           /* CSV surface numbers of the plan */
   int *map;                       /* (surface - surf_lo) * maxidx + index - 1 -> plan point, -1 */
   int maxidx;
@@ -166,7 +171,10 @@ static int check_zone(reader *r, const sim_mpoint *p, int surface) {
     char names[SIM_MAX_ZONES * 9] = "";
     for (int k = 0; k < r->pc->nzones; k++)
       snprintf(names + strlen(names), sizeof names - strlen(names), "%s%s", k ? ", " : "", r->pc->zone_names[k]);
-    FAIL(r, DYN_EINVAL, "zone", "'%s' is not a zone of the piece (allowed %s)", s, names);
+    FAIL(r, DYN_EINVAL, "zone", "'%s' is not a zone of the piece (allowed %s)%s", s, names,
+         r->pc->kind == SIM_PIECE_S && (s[0] == 'S' || s[0] == 'Q') && isdigit((unsigned char)s[1])
+             ? "; cone zones are S1..S8 and circle quadrants Q1..Q4: is the measurement from a different piece?"
+             : "; is the measurement from a different piece?");
   }
   if (z != p->zone)
     FAIL(r, DYN_EINVAL, "zone", "'%s', but point %d of surface %d lies in zone %s of the plan (allowed %s)", s, p->index,
@@ -262,6 +270,14 @@ static void on_field(void *s, size_t len, void *data) {
     return;
   }
   size_t n = len < FIELD_MAX - 1 ? len : FIELD_MAX - 1;
+  if (len > n && !r->long_field) r->long_field = r->nf + 1;
+  for (size_t i = 0; i < len && !r->odd_field; i++) {
+    unsigned char c = ((const unsigned char *)s)[i];
+    if (c < 0x20 || c > 0x7e) {
+      r->odd_field = r->nf + 1;
+      dyn_quote(s, len, r->odd_text, sizeof r->odd_text);
+    }
+  }
   if (n) memcpy(r->field[r->nf], s, n);
   r->field[r->nf][n] = '\0';
   r->nf++;
@@ -271,11 +287,20 @@ static void on_row(int c, void *data) {
   reader *r = data;
   (void)c;
   if (!r->rc) {
+    char msg[256];
+    if (r->odd_field)
+      snprintf(msg, sizeof msg, "field %d '%s' holds bytes that are not printable ASCII (binary data? allowed: "
+               "numbers and names)", r->odd_field, r->odd_text);
+    else
+      snprintf(msg, sizeof msg, "field %d is longer than %d characters (allowed: a number or a name)", r->long_field,
+               FIELD_MAX - 1);
     if (r->nf > MAX_FIELDS) fail(r, DYN_EPARSE, NULL, "too many columns (allowed at most 32)");
+    else if (r->long_field || r->odd_field) fail(r, DYN_EPARSE, NULL, msg);
     else if (!r->have_header) header(r);
     else data_row(r);
   }
   r->nf = 0;
+  r->long_field = r->odd_field = 0;
 }
 
 /* ---- plan map, missing points, driver -------------------------------------------- */
@@ -345,7 +370,8 @@ static int parse_lines(reader *r, struct csv_parser *p, const char *text, size_t
     const char *nl = memchr(text + pos, '\n', len - pos);
     size_t n = nl ? (size_t)(nl - (text + pos)) + 1 : len - pos;
     if (csv_parse(p, text + pos, n, on_field, on_row, r) != n)
-      return fail(r, DYN_EPARSE, NULL, csv_strerror(csv_error(p)));
+      FAIL(r, DYN_EPARSE, NULL, "malformed CSV: %s (a quote inside an unquoted field, or binary data?)",
+           csv_strerror(csv_error(p)));
     pos += n;
     if (nl && pos < len) r->line++;
   }
@@ -359,6 +385,12 @@ int sim_meas_read_text(const char *text, size_t len, const char *name, const sim
   if (!out) return dyn_err_set(err, DYN_EINVAL, "sim_meas_read_text: out is NULL");
   memset(out, 0, sizeof *out);
   if (!text || !pc || !name) return dyn_err_set(err, DYN_EINVAL, "sim_meas_read_text: NULL argument");
+  int bad = dyn_check_text(text, len, name, "measurement", err);
+  if (bad) return bad;
+  if (len >= 3 && memcmp(text, "\xEF\xBB\xBF", 3) == 0) { /* the UTF-8 mark some spreadsheet exports begin with */
+    text += 3;
+    len -= 3;
+  }
   sim_meas_read_opts def;
   sim_meas_read_opts_init(&def);
   reader *r = calloc(1, sizeof *r);
@@ -390,25 +422,10 @@ int sim_meas_read_csv_opts(const char *path, const sim_piece *pc, const sim_meas
   if (!out) return dyn_err_set(err, DYN_EINVAL, "sim_meas_read_csv: out is NULL");
   memset(out, 0, sizeof *out);
   if (!path) return dyn_err_set(err, DYN_EINVAL, "sim_meas_read_csv: path is NULL");
-  FILE *f = fopen(path, "rb");
-  if (!f) return dyn_err_set(err, DYN_EIO, "%s: cannot open: %s", path, strerror(errno));
-  size_t cap = 1 << 16, len = 0, n;
-  char *buf = malloc(cap);
-  while (buf && (n = fread(buf + len, 1, cap - len, f)) > 0) {
-    len += n;
-    if (len == cap) {
-      char *nb = realloc(buf, cap *= 2);
-      if (!nb) free(buf);
-      buf = nb;
-    }
-  }
-  int bad = !buf ? DYN_ENOMEM : ferror(f) ? DYN_EIO : 0;
-  fclose(f);
-  if (bad) {
-    free(buf);
-    return dyn_err_set(err, bad, "%s: %s", path, bad == DYN_EIO ? "read error" : "out of memory");
-  }
-  int rc = sim_meas_read_text(buf, len, path, pc, opts, out, err);
+  char *buf = NULL;
+  size_t len = 0;
+  int rc = dyn_read_text_file(path, DYN_DATA_FILE_MAX, "measurement", &buf, &len, err);
+  if (!rc) rc = sim_meas_read_text(buf, len, path, pc, opts, out, err);
   free(buf);
   return rc;
 }

@@ -8,10 +8,12 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 
 #include <cjson/cJSON.h>
 
 #include "dynacc/embedded.h"
+#include "dynacc/readfile.h"
 
 #define MM 1e-3
 #define PLANE_TOL_MM 1e-6          /* bottom control points at z = 0, top ones at z = height */
@@ -455,27 +457,6 @@ int sim_piece_s_plan(sim_piece *pc, int n, dyn_err *err) {
 
 /* ---- locating and reading the file ---------------------------------------- */
 
-static char *read_file(const char *path, int *eno) {
-  FILE *f = fopen(path, "rb");
-  if (!f) {
-    *eno = errno;
-    return NULL;
-  }
-  char *buf = NULL;
-  long n = -1;
-  if (fseek(f, 0, SEEK_END) == 0) n = ftell(f);
-  if (n >= 0 && fseek(f, 0, SEEK_SET) == 0) buf = malloc((size_t)n + 1);
-  if (buf && fread(buf, 1, (size_t)n, f) == (size_t)n) {
-    buf[n] = '\0';
-  } else {
-    *eno = ferror(f) ? EIO : ENOMEM;
-    free(buf);
-    buf = NULL;
-  }
-  fclose(f);
-  return buf;
-}
-
 /* The curve file relative to the directory of the case file. */
 static void resolve(const sim_machine *m, char *out, size_t size) {
   const char *name = m->spiece.curves;
@@ -493,12 +474,14 @@ int sim_piece_build_s(const sim_machine *m, sim_piece *pc, dyn_err *err) {
   if (!name[0]) return dyn_err_set(err, DYN_EINVAL, "s_piece.curves: no guide-curve file given");
   char path[2048];
   char *text = NULL;
-  int eno = ENOENT;
+  struct stat st;
   if (strncmp(m->source, "embedded:", 9) != 0) {
     resolve(m, path, sizeof path);
-    text = read_file(path, &eno);
-    if (!text && eno != ENOENT)
-      return dyn_err_set(err, DYN_EIO, "s_piece.curves: cannot read %s: %s", path, strerror(eno));
+    size_t len;
+    int rc = stat(path, &st) == 0 || errno != ENOENT
+                 ? dyn_read_text_file(path, DYN_DATA_FILE_MAX, "guide-curve file", &text, &len, err)
+                 : DYN_OK;
+    if (rc) return dyn_err_prefix(err, "s_piece.curves");
   }
   int rc;
   if (text) {

@@ -56,7 +56,7 @@ check "circle json" bash -c "jq -e '.piece == \"circle\"' '$tmp/out' >/dev/null"
 # failure leaves nothing behind
 check "failed run exits non-zero" expect_exit 3 "$bin" simulate --feed 0 --out "$tmp/none.csv"
 check "no partial output" bash -c "! ls '$tmp'/none.csv* >/dev/null 2>&1"
-check "bad feed message" grep -q "process.feed_mm_min" "$tmp/err"
+check "bad feed message names option, field and range" grep -qF -- "--feed 0: process.feed_mm_min: 0 is out of range (allowed 1 .. 60000 mm/min)" "$tmp/err"
 
 echo "$passes passed, $fails failed"
 [ "$fails" -eq 0 ]

@@ -437,7 +437,7 @@ static void test_set(void **state) {
   expect_set_error(&m, "kv=2", DYN_EINVAL, "expected AXIS.PARAM=VALUE");
   expect_set_error(&m, "cone.points*=1.3", DYN_EINVAL, "not a whole number");
   /* the machine check runs after each assignment */
-  expect_set_error(&m, "X.travel_min=600", DYN_ERANGE, "--set X.travel_min=600: axes.X.travel_min: must be below");
+  expect_set_error(&m, "X.travel_min=600", DYN_ERANGE, "--set X.travel_min=600: axes.X.travel_min: 600 mm must be below axes.X.travel_max = 500 mm");
 }
 
 /* ---- JSON -------------------------------------------------------------- */

@@ -118,7 +118,7 @@ static void test_written_file_reads_back(void **state) {
   sim_meas_free(&m);
   rc = sim_meas_read_csv("/nonexistent/m.csv", &pc, &m, &err);
   assert_int_equal(rc, DYN_EIO);
-  assert_string_equal(err.msg, "/nonexistent/m.csv: cannot open: No such file or directory");
+  assert_string_equal(err.msg, "/nonexistent/m.csv: cannot read the measurement: No such file or directory");
   sim_meas_free(&m);
 }
 
@@ -239,7 +239,7 @@ static void test_point_errors(void **state) {
   nominal_row(put(0, "%s", head), 0, "B", 1);
   expect_error(buf, DYN_EINVAL, "m.csv:2: zone: 'B', but point 1 of surface 1 lies in zone A of the plan (allowed A)");
   nominal_row(put(0, "%s", head), 0, "H", 1);
-  expect_error(buf, DYN_EINVAL, "m.csv:2: zone: 'H' is not a zone of the piece (allowed A, B, C1, C2, D, E1, E2, F, G)");
+  expect_error(buf, DYN_EINVAL, "m.csv:2: zone: 'H' is not a zone of the piece (allowed A, B, C1, C2, D, E1, E2, F, G); is the measurement from a different piece?");
 }
 
 static void test_position_errors(void **state) {

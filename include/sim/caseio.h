@@ -132,4 +132,9 @@ size_t sim_case_text_max(const sim_param_desc *p);
  * number and call once per candidate; *best is then the suggestion or NULL. */
 void sim_case_nearest(const char *name, const char *cand, const char **best, int *best_dist);
 
+/* The hint after "unknown parameter": " (did you mean 'kv'?)" for a near
+ * name of GROUP that applies to AXIS, else " (allowed NAME, NAME, ...)" with
+ * every such name (cut with "..." when buf is too short). */
+void sim_case_param_hint(const char *group, int axis, const char *key, char *buf, size_t n);
+
 #endif
