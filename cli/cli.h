@@ -76,5 +76,6 @@ int cmd_evaluate(int argc, char **argv);
 int cmd_ce(int argc, char **argv);
 int cmd_identify(int argc, char **argv);
 int cmd_tune(int argc, char **argv);
+int cmd_report(int argc, char **argv);
 
 #endif

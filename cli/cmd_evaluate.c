@@ -1,19 +1,13 @@
 /* dynacc evaluate: comprehensive evaluation of a measured S piece
  * (docs/evaluate.md): evaluation vector, zone figures, axis and parameter
  * levels, error causes ranked by probability. */
-#include <getopt.h>
-#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
 #include <cjson/cJSON.h>
 
-#include "ce/evaluate.h"
-#include "cli.h"
-#include "eval/input.h"
-#include "sim/meas.h"
-#include "sim/sensitivity.h"
+#include "pipeline.h"
 
 static const char usage[] =
     "usage: dynacc evaluate [CASE] MEASURED.csv [--set AXIS.PARAM=VALUE]... [--json]\n"
@@ -28,65 +22,6 @@ static const char usage[] =
     "  --noise-um S      measurement noise sigma in um (default: estimated, floor 0.1 um)\n"
     "  --allow-missing   allow plan points that the file does not give\n"
     "  --no-cache        recompute the sensitivity tables even if they are cached\n";
-
-typedef struct eval_cli {
-  cli_machine_args margs;
-  const char *meas;
-  double noise_um;
-  int json, allow_missing, no_cache;
-} eval_cli;
-
-static int parse(int argc, char **argv, eval_cli *c) {
-  enum { O_SET = 256, O_JSON, O_NOISE, O_MISSING, O_NOCACHE, O_HELP };
-  static const struct option lo[] = {{"set", 1, 0, O_SET},           {"json", 0, 0, O_JSON},
-                                     {"noise-um", 1, 0, O_NOISE},    {"allow-missing", 0, 0, O_MISSING},
-                                     {"no-cache", 0, 0, O_NOCACHE},  {"help", 0, 0, O_HELP},
-                                     {0, 0, 0, 0}};
-  int o, rc = 0;
-  opterr = 0;
-  optind = 1;
-  while (!rc && (o = getopt_long(argc, argv, "", lo, NULL)) != -1) {
-    switch (o) {
-      case O_SET: rc = cli_add_set(&c->margs, optarg); break;
-      case O_JSON: c->json = 1; break;
-      case O_NOISE: rc = cli_parse_double("evaluate", "--noise-um", optarg, 0.001, 1000, &c->noise_um); break;
-      case O_MISSING: c->allow_missing = 1; break;
-      case O_NOCACHE: c->no_cache = 1; break;
-      case O_HELP: fputs(usage, stdout); return -1;
-      default: return cli_usage_error("evaluate", "unknown or incomplete option '%s'", argv[optind - 1]);
-    }
-  }
-  if (rc) return rc;
-  int npos = argc - optind;
-  if (npos < 1) return cli_usage_error("evaluate", "missing the measurement MEASURED.csv");
-  if (npos > 2) return cli_usage_error("evaluate", "unexpected argument '%s'", argv[optind + 2]);
-  if (npos == 2) c->margs.case_spec = argv[optind++];
-  c->meas = argv[optind];
-  return 0;
-}
-
-/* ---- text of causes and changes ------------------------------------------------ */
-
-static const char *param_label[SIM_SENS_NMODES] = {"kv", "vel_loop (Kvp, Ti)", "accel", "jerk", "backlash"};
-
-/* The parameter change alpha * step in edge terms: percent, or mm / deg. */
-static double change_value(int row, double alpha, const eval_input *c, const char **unit) {
-  int axis = row / SIM_SENS_NMODES, mode = row % SIM_SENS_NMODES;
-  if (mode == SIM_SENS_BACKLASH) {
-    *unit = sim_param_unit(sim_param_find("axis", "backlash"), axis);
-    return alpha * c->step[row];
-  }
-  *unit = "%";
-  return 100 * alpha * c->step[row];
-}
-
-static void change_text(int row, double alpha, const eval_input *c, char *buf, size_t n) {
-  const char *unit;
-  double v = change_value(row, alpha, c, &unit);
-  double step = row % SIM_SENS_NMODES == SIM_SENS_BACKLASH ? c->step[row] : 100 * c->step[row];
-  snprintf(buf, n, "%s %s: alpha %.2f x (%+.4g %s) = %+.4g %s", sim_axis_names[row / SIM_SENS_NMODES],
-           param_label[row % SIM_SENS_NMODES], alpha, step, unit, v, unit);
-}
 
 /* ---- report ------------------------------------------------------------------------ */
 
@@ -130,14 +65,14 @@ static void print_causes(const ce_eval_result *r, const eval_input *c) {
          "they need not sum to 1)\n");
   for (int i = 0; i < r->ncauses && i < 10; i++) {
     const ce_eval_cause *k = &r->cause[i];
-    change_text(k->row, k->alpha, c, buf, sizeof buf);
+    cli_cause_text(k->row, k->alpha, c, buf, sizeof buf);
     printf("%2d. %-3s %-20s p = %.4f   alone: %s, chi2 %.1f\n", i + 1, sim_axis_names[k->axis],
-           param_label[k->mode], k->prob, buf, k->chi2);
+           cli_cause_label[k->mode], k->prob, buf, k->chi2);
   }
   const ce_eval_model *b = &r->model[0];
   printf("\nbest model (weight %.4f, chi2 %.1f over %d points):\n", b->weight, b->chi2, r->npresent);
   for (int j = 0; j < b->ncause; j++) {
-    change_text(b->row[j], b->alpha[j], c, buf, sizeof buf);
+    cli_cause_text(b->row[j], b->alpha[j], c, buf, sizeof buf);
     printf("  %s\n", buf);
   }
 }
@@ -209,7 +144,7 @@ static cJSON *cause_json(int row, double alpha, const eval_input *c) {
   cJSON_AddStringToObject(o, "axis", sim_axis_names[row / SIM_SENS_NMODES]);
   cJSON_AddStringToObject(o, "parameter", sim_sens_mode_names[row % SIM_SENS_NMODES]);
   cJSON_AddNumberToObject(o, "alpha", alpha);
-  cJSON_AddNumberToObject(o, "change", change_value(row, alpha, c, &unit));
+  cJSON_AddNumberToObject(o, "change", cli_cause_change(row, alpha, c, &unit));
   cJSON_AddStringToObject(o, "unit", unit);
   return o;
 }
@@ -263,37 +198,22 @@ static void print_json(const sim_machine *m, const char *meas, const sim_meas *m
 
 /* ---- command --------------------------------------------------------------------------- */
 
-static int run(const eval_cli *c, const sim_machine *m, sim_piece *pc, sim_meas *ms, sim_sens_table *t) {
-  dyn_err err;
-  dyn_err_clear(&err);
-  sim_meas_read_opts ro;
-  sim_meas_read_opts_init(&ro);
-  ro.allow_missing = c->allow_missing;
-  if (sim_piece_build(m, SIM_PIECE_S, pc, &err) || sim_meas_read_csv_opts(c->meas, pc, &ro, ms, &err))
-    return cli_fail(&err);
-  sim_sens_opts so;
-  sim_sens_opts_init(&so);
-  so.piece = SIM_PIECE_S;
-  int rc = cli_sensitivity_tables(m, &so, !c->no_cache, t);
-  if (rc) return rc;
+static int run(const cli_pipe_args *c, const sim_machine *m, sim_piece *pc, sim_meas *ms, sim_sens_table *t) {
+  int rc;
+  if ((rc = cli_pipe_measurement(c, m, pc, ms)) || (rc = cli_pipe_tables(c, m, t))) return rc;
   eval_input ce;
   ce_eval_result r;
-  ce_eval_opts eo;
-  ce_eval_opts_init(&eo);
-  eo.noise_sigma = c->noise_um * 1e-6;
-  memset(&r, 0, sizeof r);
-  if (eval_input_init(&ce, pc, t, ms, &err) || ce_evaluate(&ce.in, &eo, &r, &err)) rc = cli_fail(&err);
-  else if (c->json) print_json(m, c->meas, ms, &r, pc, &ce);
-  else print_report(m, c->meas, ms, &r, pc, &ce);
+  rc = cli_pipe_evaluate(c, pc, t, ms, &ce, &r);
+  if (!rc && c->json) print_json(m, c->meas, ms, &r, pc, &ce);
+  else if (!rc) print_report(m, c->meas, ms, &r, pc, &ce);
   ce_eval_result_free(&r);
   eval_input_free(&ce);
   return rc;
 }
 
 int cmd_evaluate(int argc, char **argv) {
-  eval_cli c;
-  memset(&c, 0, sizeof c);
-  int rc = parse(argc, argv, &c);
+  cli_pipe_args c;
+  int rc = cli_pipe_parse("evaluate", usage, CLI_PIPE_EVAL | CLI_PIPE_JSON, argc, argv, &c);
   if (rc) return rc < 0 ? 0 : rc;
   sim_machine m;
   if ((rc = cli_load_machine(&c.margs, &m))) return rc;

@@ -1,20 +1,13 @@
 /* dynacc tune: identify the machine from a measured S piece, then propose
  * controller changes (840D machine data, SINAMICS speed controller) with
  * their safety checks and predicted effect (docs/tune.md). */
-#include <getopt.h>
-#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <unistd.h>
 
 #include <cjson/cJSON.h>
 
-#include "cli.h"
-#include "ident/identify.h"
-#include "ident/tune.h"
-#include "sim/meas.h"
-#include "sim/sensitivity.h"
+#include "pipeline.h"
 
 static const char usage[] =
     "usage: dynacc tune [CASE] MEASURED.csv [--set AXIS.PARAM=VALUE]... [--md FILE] [--listing FILE]\n"
@@ -42,70 +35,6 @@ static const char usage[] =
     "  --no-ce-start     start from the nominal machine only\n"
     "  --no-cache        recompute the sensitivity tables of the CE start\n"
     "  --threads N       threads of the finite-difference Jacobian (default: all)\n";
-
-typedef struct tune_cli {
-  cli_machine_args margs;
-  const char *meas, *params, *md_path, *listing, *axis_map;
-  double noise_um, threads, param_set;
-  int solver, json, zones, allow_missing, no_nuisance, no_ce, no_cache;
-} tune_cli;
-
-static int parse(int argc, char **argv, tune_cli *c) {
-  enum { O_SET = 256, O_SOLVER, O_PARAMS, O_JSON, O_NOISE, O_ZONES, O_MISSING, O_NONUIS, O_NOCE, O_NOCACHE,
-         O_THREADS, O_MD, O_LISTING, O_AXMAP, O_PSET, O_HELP };
-  static const struct option lo[] = {
-      {"set", 1, 0, O_SET},           {"solver", 1, 0, O_SOLVER},         {"params", 1, 0, O_PARAMS},
-      {"json", 0, 0, O_JSON},         {"noise-um", 1, 0, O_NOISE},        {"zones", 0, 0, O_ZONES},
-      {"allow-missing", 0, 0, O_MISSING}, {"no-nuisance", 0, 0, O_NONUIS}, {"no-ce-start", 0, 0, O_NOCE},
-      {"no-cache", 0, 0, O_NOCACHE},  {"threads", 1, 0, O_THREADS},       {"md", 1, 0, O_MD},
-      {"listing", 1, 0, O_LISTING},   {"axis-map", 1, 0, O_AXMAP},        {"param-set", 1, 0, O_PSET},
-      {"help", 0, 0, O_HELP},         {0, 0, 0, 0}};
-  int o, rc = 0;
-  opterr = 0;
-  optind = 1;
-  while (!rc && (o = getopt_long(argc, argv, "", lo, NULL)) != -1) {
-    switch (o) {
-      case O_SET: rc = cli_add_set(&c->margs, optarg); break;
-      case O_SOLVER:
-        if (strcmp(optarg, "ceres") == 0) c->solver = IDENT_SOLVER_CERES;
-        else if (strcmp(optarg, "ipopt") == 0) c->solver = IDENT_SOLVER_IPOPT;
-        else rc = cli_usage_error("tune", "--solver '%s' (allowed ceres, ipopt)", optarg);
-        break;
-      case O_PARAMS: c->params = optarg; break;
-      case O_JSON: c->json = 1; break;
-      case O_NOISE: rc = cli_parse_double("tune", "--noise-um", optarg, 0.001, 1000, &c->noise_um); break;
-      case O_ZONES: c->zones = 1; break;
-      case O_MISSING: c->allow_missing = 1; break;
-      case O_NONUIS: c->no_nuisance = 1; break;
-      case O_NOCE: c->no_ce = 1; break;
-      case O_NOCACHE: c->no_cache = 1; break;
-      case O_THREADS: rc = cli_parse_double("tune", "--threads", optarg, 1, 256, &c->threads); break;
-      case O_MD: c->md_path = optarg; break;
-      case O_LISTING: c->listing = optarg; break;
-      case O_AXMAP: c->axis_map = optarg; break;
-      case O_PSET:
-        rc = cli_parse_double("tune", "--param-set", optarg, 0, TUNE_MD_MAX_INDEX - 1, &c->param_set);
-        if (!rc && c->param_set != floor(c->param_set))
-          rc = cli_usage_error("tune", "--param-set: '%s' is not a whole number (allowed 0 .. 5)", optarg);
-        break;
-      case O_HELP: fputs(usage, stdout); return -1;
-      default: return cli_usage_error("tune", "unknown or incomplete option '%s'", argv[optind - 1]);
-    }
-  }
-  if (rc) return rc;
-  int npos = argc - optind;
-  if (npos < 1) return cli_usage_error("tune", "missing the measurement MEASURED.csv");
-  if (npos > 2) return cli_usage_error("tune", "unexpected argument '%s'", argv[optind + 2]);
-  if (npos == 2) c->margs.case_spec = argv[optind++];
-  c->meas = argv[optind];
-  return 0;
-}
-
-static void progress(void *ctx, const char *stage, int evals) {
-  (void)ctx;
-  fprintf(stderr, "\rtune: identify: %d simulations (%s)   ", evals, stage);
-  fflush(stderr);
-}
 
 /* ---- output ------------------------------------------------------------------ */
 
@@ -205,7 +134,7 @@ static cJSON *predicted_json(const tune_prediction *p) {
   return o;
 }
 
-static void print_json(const sim_machine *m, const tune_cli *c, const ident_set *s, const ident_result *r,
+static void print_json(const sim_machine *m, const cli_pipe_args *c, const ident_set *s, const ident_result *r,
                        const tune_result *t) {
   cJSON *o = cJSON_CreateObject(), *a;
   cJSON_AddStringToObject(o, "case", m->source);
@@ -216,17 +145,7 @@ static void print_json(const sim_machine *m, const tune_cli *c, const ident_set 
   cJSON_AddNumberToObject(id, "rms_um", r->rms_um);
   cJSON_AddNumberToObject(id, "sigma_um", r->sigma * 1e6);
   cJSON_AddItemToObject(id, "parameters", a = cJSON_CreateArray());
-  for (int j = 0; j < s->nservo; j++) {
-    cJSON *p = cJSON_CreateObject();
-    cJSON_AddStringToObject(p, "axis", sim_axis_names[s->u[j].axis]);
-    cJSON_AddStringToObject(p, "name", s->u[j].name);
-    cJSON_AddNumberToObject(p, "nominal", s->u[j].nominal);
-    cJSON_AddNumberToObject(p, "value", r->est[j].value);
-    cJSON_AddNumberToObject(p, "std", r->est[j].std);
-    cJSON_AddStringToObject(p, "unit", s->u[j].unit);
-    cJSON_AddBoolToObject(p, "identifiable", r->est[j].identifiable);
-    cJSON_AddItemToArray(a, p);
-  }
+  for (int j = 0; j < s->nservo; j++) cJSON_AddItemToArray(a, cli_unknown_json(&s->u[j], &r->est[j], 0));
   cJSON_AddItemToObject(o, "changes", a = cJSON_CreateArray());
   for (int i = 0; i < t->nchanges; i++) cJSON_AddItemToArray(a, change_json(&t->c[i]));
   cJSON_AddItemToObject(o, "refused", a = cJSON_CreateArray());
@@ -244,69 +163,18 @@ static void print_json(const sim_machine *m, const tune_cli *c, const ident_set 
 
 /* ---- command ---------------------------------------------------------------- */
 
-static int ce_start(const tune_cli *c, const sim_machine *m, const ident_set *s, const sim_piece *pc,
-                    const sim_meas *ms, double *p0, int *found) {
-  sim_sens_opts so;
-  sim_sens_opts_init(&so);
-  sim_sens_table t;
-  memset(&t, 0, sizeof t);
-  int rc = cli_sensitivity_tables(m, &so, !c->no_cache, &t);
-  dyn_err err;
-  dyn_err_clear(&err);
-  if (!rc && ident_ce_start(s, pc, &t, ms, p0, found, &err)) rc = cli_fail(&err);
-  sim_sens_table_free(&t);
-  return rc;
-}
-
-/* The identification, as `dynacc identify` runs it. */
-static int identify(const tune_cli *c, const sim_machine *m, const ident_set *s, sim_piece *pc, sim_meas *ms,
-                    ident_result *r) {
-  dyn_err err;
-  dyn_err_clear(&err);
-  sim_meas_read_opts ro;
-  sim_meas_read_opts_init(&ro);
-  ro.allow_missing = c->allow_missing;
-  memset(r, 0, sizeof *r);
-  if (sim_piece_build(m, SIM_PIECE_S, pc, &err) || sim_meas_read_csv_opts(c->meas, pc, &ro, ms, &err))
-    return cli_fail(&err);
-  double p0[IDENT_MAX_UNKNOWNS];
-  int found = 0, rc;
-  if (!c->no_ce && (rc = ce_start(c, m, s, pc, ms, p0, &found))) return rc;
-  ident_model_opts mo;
-  ident_model_opts_init(&mo);
-  mo.zones = c->zones;
-  mo.threads = (int)c->threads;
-  if (isatty(fileno(stderr))) mo.progress = progress;
-  ident_model *mod = NULL;
-  if (ident_model_create(m, s, pc, ms, &mo, &mod, &err)) return cli_fail(&err);
-  ident_opts o;
-  ident_opts_init(&o);
-  o.solver = c->solver;
-  o.noise = c->noise_um * 1e-6;
-  o.start = found ? p0 : NULL;
-  rc = ident_solve(mod, &o, r, &err);
-  if (mo.progress) fprintf(stderr, "\n");
-  ident_model_free(&mod);
-  return rc ? cli_fail(&err) : 0;
-}
-
-static int run(const tune_cli *c, const sim_machine *m, const tune_axis_map *map, const tune_md *md, sim_piece *pc,
-               sim_meas *ms) {
-  dyn_err err;
-  dyn_err_clear(&err);
+static int run(const cli_pipe_args *c, const sim_machine *m, const tune_axis_map *map, const tune_md *md,
+               sim_piece *pc, sim_meas *ms) {
   ident_set s;
-  if (ident_set_build(m, c->params, !c->no_nuisance, &s, &err)) return cli_fail(&err);
+  int rc;
+  if ((rc = cli_pipe_unknowns(c, m, &s))) return rc;
   ident_result r;
-  int rc = identify(c, m, &s, pc, ms, &r);
-  tune_opts o;
-  tune_opts_init(&o);
-  o.param_set = (int)c->param_set;
-  tune_result *t = calloc(1, sizeof *t);
-  if (!rc && !t) rc = cli_fail(&(dyn_err){DYN_ENOMEM, "out of memory"});
-  if (!rc && isatty(fileno(stderr))) fprintf(stderr, "tune: checking the proposal by simulation\n");
-  if (!rc && tune_propose(m, &s, &r, md, &o, t, &err)) rc = cli_fail(&err);
+  tune_result *t = NULL;
+  memset(&r, 0, sizeof r);
+  if (!(rc = cli_pipe_measurement(c, m, pc, ms)) && !(rc = cli_pipe_identify(c, "tune: identify", m, &s, pc, ms, NULL, &r)))
+    rc = cli_pipe_tune(c, "tune", m, &s, &r, md, &t);
   char title[1400];
-  snprintf(title, sizeof title, "%s, measured %s", m->name, c->meas);
+  cli_pipe_listing_title(m, c, title, sizeof title);
   const void *ctx[3] = {t, map, title};
   if (!rc && c->listing) rc = cli_write_file(c->listing, listing_writer, ctx);
   if (!rc && c->json) print_json(m, c, &s, &r, t);
@@ -317,23 +185,14 @@ static int run(const tune_cli *c, const sim_machine *m, const tune_axis_map *map
 }
 
 int cmd_tune(int argc, char **argv) {
-  tune_cli c;
-  memset(&c, 0, sizeof c);
-  int rc = parse(argc, argv, &c);
+  cli_pipe_args c;
+  int rc = cli_pipe_parse("tune", usage,
+                          CLI_PIPE_EVAL | CLI_PIPE_JSON | CLI_PIPE_IDENT | CLI_PIPE_TUNE | CLI_PIPE_LISTING, argc,
+                          argv, &c);
   if (rc) return rc < 0 ? 0 : rc;
-  dyn_err err;
-  dyn_err_clear(&err);
   tune_axis_map map;
-  tune_axis_map_default(&map);
-  if (c.axis_map && tune_axis_map_parse(c.axis_map, &map, &err)) return cli_fail(&err);
   tune_md *md = NULL;
-  if (c.md_path) {
-    if (!(md = calloc(1, sizeof *md))) return cli_fail(&(dyn_err){DYN_ENOMEM, "out of memory"});
-    if (tune_md_read_file(c.md_path, &map, md, &err)) {
-      free(md);
-      return cli_fail(&err);
-    }
-  }
+  if ((rc = cli_pipe_md(&c, &map, &md))) return rc;
   sim_machine m;
   if ((rc = cli_load_machine(&c.margs, &m))) {
     free(md);

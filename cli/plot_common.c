@@ -1,6 +1,8 @@
 /* Drawing helpers shared by the pictures. */
 #include <math.h>
 #include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
 
 #include "cli.h"
 #include "dynacc/atomic_file.h"
@@ -46,3 +48,32 @@ int plot_save_png(cairo_surface_t *sf, const char *path) {
   return dyn_afile_commit(f, &err) ? cli_fail(&err) : 0;
 }
 
+
+static cairo_status_t append(void *closure, const unsigned char *data, unsigned int len) {
+  plot_png *b = closure;
+  if (b->len + len > b->cap) {
+    size_t cap = b->cap ? b->cap : 65536;
+    while (cap < b->len + len) cap *= 2;
+    unsigned char *p = realloc(b->data, cap);
+    if (!p) return CAIRO_STATUS_NO_MEMORY;
+    b->data = p;
+    b->cap = cap;
+  }
+  memcpy(b->data + b->len, data, len);
+  b->len += len;
+  return CAIRO_STATUS_SUCCESS;
+}
+
+int plot_png_encode(cairo_surface_t *sf, plot_png *out, dyn_err *err) {
+  memset(out, 0, sizeof *out);
+  if (cairo_surface_write_to_png_stream(sf, append, out) != CAIRO_STATUS_SUCCESS) {
+    plot_png_free(out);
+    return dyn_err_set(err, DYN_ENOMEM, "out of memory encoding a PNG picture");
+  }
+  return 0;
+}
+
+void plot_png_free(plot_png *b) {
+  free(b->data);
+  memset(b, 0, sizeof *b);
+}

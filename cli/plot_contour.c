@@ -11,8 +11,15 @@
 
 enum { W = 1400, PANEL_H = 300, TOP = 70, BAR_H = 90, LEFT = 70, RIGHT = 30 };
 
-static void draw_panel(cairo_t *cr, const sim_result *r, int s, double y0, double lim) {
-  const sim_piece *pc = &r->piece;
+/* The deviations to draw: dev per plan point, present NULL = all. */
+typedef struct contour_data {
+  const sim_piece *pc;
+  const double *dev;
+  const unsigned char *present;
+} contour_data;
+
+static void draw_panel(cairo_t *cr, const contour_data *d, int s, double y0, double lim) {
+  const sim_piece *pc = d->pc;
   const sim_surface *sf = &pc->surf[s];
   double x0 = LEFT, w = W - LEFT - RIGHT, h = PANEL_H - 60;
   double span = sf->u1 - sf->u0;
@@ -29,9 +36,9 @@ static void draw_panel(cairo_t *cr, const sim_result *r, int s, double y0, doubl
   plot_text(cr, 8, y0 + 25 + h / 2, 13, label);
   for (int k = 0; k < pc->npts; k++) {
     const sim_mpoint *p = &pc->pts[k];
-    if (p->surface != s) continue;
+    if (p->surface != s || (d->present && !d->present[k])) continue;
     double x = x0 + w * (p->u - sf->u0) / span, y = y0 + 25 + h * (1 - p->v);
-    plot_colour(cr, r->dev[k] * 1e6 / lim);
+    plot_colour(cr, d->dev[k] * 1e6 / lim);
     cairo_arc(cr, x, y, 8, 0, 2 * M_PI);
     cairo_fill_preserve(cr);
     cairo_set_source_rgb(cr, 0.2, 0.2, 0.2);
@@ -87,28 +94,44 @@ static void draw_circle(cairo_t *cr, const sim_result *r, double lim) {
   plot_text(cr, LEFT, TOP + 680, 13, s);
 }
 
-int plot_contour_png(const char *path, const sim_machine *m, const sim_result *r) {
-  int circle = r->piece.kind == SIM_PIECE_CIRCLE;
-  int h = circle ? TOP + 720 : TOP + PANEL_H * r->piece.nsurf + BAR_H;
+/* The picture of d under title; the colour scale covers max_abs (m). */
+static cairo_surface_t *contour_surface(const char *title, const contour_data *d, double max_abs,
+                                        const sim_result *circle) {
+  int h = circle ? TOP + 720 : TOP + PANEL_H * d->pc->nsurf + BAR_H;
   cairo_surface_t *sf = cairo_image_surface_create(CAIRO_FORMAT_RGB24, W, h);
   cairo_t *cr = cairo_create(sf);
   cairo_set_source_rgb(cr, 1, 1, 1);
   cairo_paint(cr);
   cairo_select_font_face(cr, "sans-serif", CAIRO_FONT_SLANT_NORMAL, CAIRO_FONT_WEIGHT_NORMAL);
-  double lim = plot_nice_limit(r->max_abs * 1e6);
-  char title[400];
-  snprintf(title, sizeof title, "%s - feed %.0f mm/min - mean |error| %.2f um, max |error| %.2f um", m->name,
-           r->feed * 60e3, r->mean_abs * 1e6, r->max_abs * 1e6);
+  double lim = plot_nice_limit(max_abs * 1e6);
   cairo_set_source_rgb(cr, 0, 0, 0);
   plot_text(cr, LEFT, 35, 17, title);
   if (circle) {
-    draw_circle(cr, r, lim);
+    draw_circle(cr, circle, lim);
   } else {
-    for (int s = 0; s < r->piece.nsurf; s++) draw_panel(cr, r, s, TOP + s * PANEL_H, lim);
-    draw_colour_bar(cr, TOP + r->piece.nsurf * PANEL_H + 10, lim);
+    for (int s = 0; s < d->pc->nsurf; s++) draw_panel(cr, d, s, TOP + s * PANEL_H, lim);
+    draw_colour_bar(cr, TOP + d->pc->nsurf * PANEL_H + 10, lim);
   }
   cairo_destroy(cr);
+  return sf;
+}
+
+int plot_contour_png(const char *path, const sim_machine *m, const sim_result *r) {
+  char title[400];
+  snprintf(title, sizeof title, "%s - feed %.0f mm/min - mean |error| %.2f um, max |error| %.2f um", m->name,
+           r->feed * 60e3, r->mean_abs * 1e6, r->max_abs * 1e6);
+  contour_data d = {&r->piece, r->dev, NULL};
+  cairo_surface_t *sf = contour_surface(title, &d, r->max_abs, r->piece.kind == SIM_PIECE_CIRCLE ? r : NULL);
   int rc = plot_save_png(sf, path);
+  cairo_surface_destroy(sf);
+  return rc;
+}
+
+int plot_measured_png_mem(const char *title, const sim_piece *pc, const sim_meas *ms, double max_abs, plot_png *out,
+                          dyn_err *err) {
+  contour_data d = {pc, ms->dev, ms->present};
+  cairo_surface_t *sf = contour_surface(title, &d, max_abs, NULL);
+  int rc = plot_png_encode(sf, out, err);
   cairo_surface_destroy(sf);
   return rc;
 }

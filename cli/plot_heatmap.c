@@ -42,7 +42,7 @@ static void draw_cells(cairo_t *cr, const sim_sens_table *t, double lim) {
   }
 }
 
-int plot_heatmap_png(const char *path, const sim_sens_table *t) {
+static cairo_surface_t *heatmap_surface(const sim_sens_table *t) {
   int w = LEFT + t->nzones * CELL_W + 30, h = TOP + t->nrows * CELL_H + SIM_NAXES * 6 + BOTTOM;
   cairo_surface_t *sf = cairo_image_surface_create(CAIRO_FORMAT_RGB24, w, h);
   cairo_t *cr = cairo_create(sf);
@@ -59,7 +59,19 @@ int plot_heatmap_png(const char *path, const sim_sens_table *t) {
            lim);
   plot_text(cr, 10, h - 25, 13, s);
   cairo_destroy(cr);
+  return sf;
+}
+
+int plot_heatmap_png(const char *path, const sim_sens_table *t) {
+  cairo_surface_t *sf = heatmap_surface(t);
   int rc = plot_save_png(sf, path);
+  cairo_surface_destroy(sf);
+  return rc;
+}
+
+int plot_heatmap_png_mem(const sim_sens_table *t, plot_png *out, dyn_err *err) {
+  cairo_surface_t *sf = heatmap_surface(t);
+  int rc = plot_png_encode(sf, out, err);
   cairo_surface_destroy(sf);
   return rc;
 }

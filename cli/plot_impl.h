@@ -4,6 +4,8 @@
 
 #include <cairo.h>
 
+#include "plot.h"
+
 /* Sets the source to the diverging colour map at t in [-1, 1]: blue
  * (negative, gouge) - white - red (positive, material left). */
 void plot_colour(cairo_t *cr, double t);
@@ -17,5 +19,8 @@ void plot_text(cairo_t *cr, double x, double y, double size, const char *s);
 /* Writes the surface as PNG to path atomically; prints and returns the exit
  * code on failure, 0 on success. */
 int plot_save_png(cairo_surface_t *sf, const char *path);
+
+/* Encodes the surface as PNG into out (cleared first); DYN_OK or DYN_ENOMEM. */
+int plot_png_encode(cairo_surface_t *sf, plot_png *out, dyn_err *err);
 
 #endif

@@ -1,0 +1,200 @@
+/* dynacc report: the whole analysis of a measured S piece — contour error,
+ * sensitivity, evaluation, causes, identification, tuning proposal and its
+ * predicted effect — as one self-contained HTML page DIR/report.html
+ * (docs/report.md). Computed by the same pipeline as evaluate, identify and
+ * tune (pipeline.h); the directory appears only when the page is complete. */
+#include <errno.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include "report.h"
+
+static const char usage[] =
+    "usage: dynacc report [CASE] MEASURED.csv --out DIR [--set AXIS.PARAM=VALUE]... [--params X.kv,...]\n"
+    "                     [--solver ceres|ipopt] [--md FILE] [--axis-map AX1=X,...] [--param-set N]\n"
+    "                     [--noise-um S] [--zones] [--allow-missing] [--no-nuisance] [--no-ce-start]\n"
+    "                     [--no-cache] [--threads N]\n"
+    "\n"
+    "Evaluates, identifies and tunes the machine CASE (default: the embedded default case) from a\n"
+    "measured S piece as `dynacc evaluate`, `identify` and `tune` do, and writes one self-contained\n"
+    "HTML page DIR/report.html: the measured contour error by zone, the sensitivity heat map, the\n"
+    "evaluation vector, the ranked causes, the identified parameters, the proposed machine-data\n"
+    "changes with the 840D listing, and their predicted effect. Prints the page's path.\n"
+    "  --out DIR         the directory of the report (created; an existing one gets report.html replaced)\n"
+    "  --set A.P=V       the machine (repeatable, left to right)\n"
+    "  --params LIST     the unknowns of the identification, AXIS.MODE comma-separated (default: all 25)\n"
+    "  --solver S        ceres (default) or ipopt\n"
+    "  --md FILE         the controller's current machine data (840D listing): the 'old' values\n"
+    "  --axis-map MAP    machine-axis names (default AX1..AX5 = X Y Z A B)\n"
+    "  --param-set N     MD32200 parameter set of the proposal, 0..5 (default 0)\n"
+    "  --noise-um S      measurement sigma in um (default: estimated)\n"
+    "  --zones           fit the zone means instead of the points\n"
+    "  --allow-missing   allow plan points that the file does not give\n"
+    "  --no-nuisance     do not estimate set-up and axis locations\n"
+    "  --no-ce-start     start the identification from the nominal machine only\n"
+    "  --no-cache        recompute the sensitivity tables\n"
+    "  --threads N       threads of the finite-difference Jacobian (default: all)\n";
+
+/* ---- the output directory ------------------------------------------------------------- */
+
+static int io_fail(const char *path, const char *what, int e) {
+  dyn_err err;
+  dyn_err_set(&err, DYN_EIO, "%s: %s: %s", path, what, strerror(e));
+  return cli_fail(&err);
+}
+
+/* DIR without trailing slashes, and its parent directory. */
+static int split_dir(const char *dir, char *clean, char *parent, size_t n) {
+  if (snprintf(clean, n, "%s", dir) >= (int)n) return io_fail(dir, "cannot write the report", ENAMETOOLONG);
+  size_t len = strlen(clean);
+  while (len > 1 && clean[len - 1] == '/') clean[--len] = '\0';
+  const char *slash = strrchr(clean, '/');
+  if (!slash) snprintf(parent, n, ".");
+  else if (slash == clean) snprintf(parent, n, "/");
+  else snprintf(parent, n, "%.*s", (int)(slash - clean), clean);
+  return 0;
+}
+
+/* Before any computation: DIR is a writable directory, or does not exist
+ * and its parent is one (so that a long run does not end in "cannot write"). */
+static int check_out(const char *dir) {
+  char clean[4096], parent[4096];
+  struct stat st;
+  int rc = split_dir(dir, clean, parent, sizeof clean);
+  if (rc) return rc;
+  if (stat(clean, &st) == 0) {
+    if (!S_ISDIR(st.st_mode)) return io_fail(clean, "cannot write the report", ENOTDIR);
+    return access(clean, W_OK | X_OK) ? io_fail(clean, "cannot write the report", errno) : 0;
+  }
+  if (errno != ENOENT) return io_fail(clean, "cannot write the report", errno);
+  if (stat(parent, &st) != 0) return io_fail(clean, "cannot create the directory", errno);
+  if (!S_ISDIR(st.st_mode)) return io_fail(clean, "cannot create the directory", ENOTDIR);
+  return access(parent, W_OK | X_OK) ? io_fail(clean, "cannot create the directory", errno) : 0;
+}
+
+/* A new DIR: the page goes into a temporary directory beside it, which is
+ * renamed to DIR when the page is complete; on failure both are removed. */
+static int write_new_dir(const char *clean, const char *parent, const report_inputs *in) {
+  char tmp[2 * 4096 + 16], page[2 * 4096 + 32];
+  const char *base = strrchr(clean, '/') ? strrchr(clean, '/') + 1 : clean;
+  snprintf(tmp, sizeof tmp, "%s/.%s.tmp-XXXXXX", parent, base);
+  if (!mkdtemp(tmp)) return io_fail(clean, "cannot create the directory", errno);
+  mode_t mask = umask(0);
+  umask(mask);
+  snprintf(page, sizeof page, "%s/report.html", tmp);
+  int rc = chmod(tmp, 0777 & ~mask) ? io_fail(clean, "cannot create the directory", errno) : 0;
+  if (!rc) rc = cli_write_file(page, report_write_html, in);
+  if (!rc && rename(tmp, clean)) rc = io_fail(clean, "cannot create the directory", errno);
+  if (rc) {
+    unlink(page);
+    rmdir(tmp);
+  }
+  return rc;
+}
+
+static int write_report(const char *dir, const report_inputs *in) {
+  char clean[4096], parent[4096], page[4096 + 16];
+  struct stat st;
+  int rc = split_dir(dir, clean, parent, sizeof clean);
+  if (rc) return rc;
+  if (stat(clean, &st) != 0) rc = write_new_dir(clean, parent, in);
+  else if (!S_ISDIR(st.st_mode)) rc = io_fail(clean, "cannot write the report", ENOTDIR);
+  else {
+    snprintf(page, sizeof page, "%s/report.html", clean);
+    rc = cli_write_file(page, report_write_html, in); /* temporary file + rename */
+  }
+  if (!rc) printf("%s/report.html\n", clean);
+  return rc;
+}
+
+/* ---- the analysis ---------------------------------------------------------------------- */
+
+/* Everything the page shows, owned here. */
+typedef struct report_state {
+  sim_machine m;
+  sim_piece pc;
+  sim_meas ms;
+  sim_sens_table t;
+  eval_input ce;
+  ce_eval_result ev;
+  ident_set s;
+  ident_result id;
+  tune_result *tn;
+  plot_png contour, heatmap;
+} report_state;
+
+static void state_free(report_state *st) {
+  plot_png_free(&st->contour);
+  plot_png_free(&st->heatmap);
+  free(st->tn);
+  ident_result_free(&st->id);
+  ce_eval_result_free(&st->ev);
+  eval_input_free(&st->ce);
+  sim_sens_table_free(&st->t);
+  sim_meas_free(&st->ms);
+  sim_piece_free(&st->pc);
+}
+
+static void stage(const char *what) {
+  if (isatty(fileno(stderr))) fprintf(stderr, "report: %s\n", what);
+}
+
+static int pictures(const cli_pipe_args *a, report_state *st) {
+  char title[1400];
+  dyn_err err;
+  dyn_err_clear(&err);
+  snprintf(title, sizeof title, "%s - measured %s - mean |error| %.2f um, max |error| %.2f um", st->m.name, a->meas,
+           st->ev.mean_abs * 1e6, st->ev.max_abs * 1e6);
+  if (plot_measured_png_mem(title, &st->pc, &st->ms, st->ev.max_abs, &st->contour, &err) ||
+      plot_heatmap_png_mem(&st->t, &st->heatmap, &err))
+    return cli_fail(&err);
+  return 0;
+}
+
+/* evaluate -> identify (CE start from the same tables) -> tune -> pictures. */
+static int analyse(const cli_pipe_args *a, const tune_md *md, report_state *st) {
+  int rc;
+  if ((rc = cli_pipe_unknowns(a, &st->m, &st->s)) || (rc = cli_pipe_measurement(a, &st->m, &st->pc, &st->ms)))
+    return rc;
+  stage("sensitivity tables and evaluation");
+  if ((rc = cli_pipe_tables(a, &st->m, &st->t)) ||
+      (rc = cli_pipe_evaluate(a, &st->pc, &st->t, &st->ms, &st->ce, &st->ev)))
+    return rc;
+  if ((rc = cli_pipe_identify(a, "report: identify", &st->m, &st->s, &st->pc, &st->ms, &st->t, &st->id)) ||
+      (rc = cli_pipe_tune(a, "report", &st->m, &st->s, &st->id, md, &st->tn)))
+    return rc;
+  return pictures(a, st);
+}
+
+static int run(const cli_pipe_args *a, const tune_axis_map *map, const tune_md *md, report_state *st) {
+  int rc;
+  if ((rc = cli_load_machine(&a->margs, &st->m)) || (rc = analyse(a, md, st))) return rc;
+  char title[1400];
+  cli_pipe_listing_title(&st->m, a, title, sizeof title);
+  report_inputs in = {a, &st->m, &st->pc, &st->ms, &st->t, &st->ce, &st->ev, &st->s, &st->id, st->tn, map, title,
+                      &st->contour, &st->heatmap};
+  stage("writing the page");
+  return write_report(a->out, &in);
+}
+
+int cmd_report(int argc, char **argv) {
+  cli_pipe_args a;
+  int rc = cli_pipe_parse("report", usage, CLI_PIPE_EVAL | CLI_PIPE_IDENT | CLI_PIPE_TUNE | CLI_PIPE_OUT, argc, argv,
+                          &a);
+  if (rc) return rc < 0 ? 0 : rc;
+  if (!a.out) return cli_usage_error("report", "missing --out DIR (the directory of the report)");
+  if ((rc = check_out(a.out))) return rc;
+  tune_axis_map map;
+  tune_md *md = NULL;
+  if ((rc = cli_pipe_md(&a, &map, &md))) return rc;
+  report_state *st = calloc(1, sizeof *st);
+  if (!st) rc = cli_fail(&(dyn_err){DYN_ENOMEM, "out of memory"});
+  else rc = run(&a, &map, md, st);
+  if (st) state_free(st);
+  free(st);
+  free(md);
+  return rc;
+}

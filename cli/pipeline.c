@@ -1,0 +1,269 @@
+/* The measured-piece pipeline of evaluate, identify, tune and report. */
+#include "pipeline.h"
+
+#include <getopt.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+#include <cjson/cJSON.h>
+
+/* ---- options ------------------------------------------------------------------ */
+
+enum { O_SET = 256, O_JSON, O_NOISE, O_MISSING, O_NOCACHE, O_SOLVER, O_PARAMS, O_ZONES, O_NONUIS, O_NOCE,
+       O_THREADS, O_MD, O_LISTING, O_AXMAP, O_PSET, O_OUT, O_HELP };
+
+typedef struct pipe_option {
+  struct option o;
+  unsigned group;
+} pipe_option;
+
+static const pipe_option options[] = {
+    {{"set", 1, 0, O_SET}, CLI_PIPE_EVAL},
+    {{"solver", 1, 0, O_SOLVER}, CLI_PIPE_IDENT},
+    {{"params", 1, 0, O_PARAMS}, CLI_PIPE_IDENT},
+    {{"json", 0, 0, O_JSON}, CLI_PIPE_JSON},
+    {{"noise-um", 1, 0, O_NOISE}, CLI_PIPE_EVAL},
+    {{"zones", 0, 0, O_ZONES}, CLI_PIPE_IDENT},
+    {{"allow-missing", 0, 0, O_MISSING}, CLI_PIPE_EVAL},
+    {{"no-nuisance", 0, 0, O_NONUIS}, CLI_PIPE_IDENT},
+    {{"no-ce-start", 0, 0, O_NOCE}, CLI_PIPE_IDENT},
+    {{"no-cache", 0, 0, O_NOCACHE}, CLI_PIPE_EVAL},
+    {{"threads", 1, 0, O_THREADS}, CLI_PIPE_IDENT},
+    {{"md", 1, 0, O_MD}, CLI_PIPE_TUNE},
+    {{"listing", 1, 0, O_LISTING}, CLI_PIPE_LISTING},
+    {{"axis-map", 1, 0, O_AXMAP}, CLI_PIPE_TUNE},
+    {{"param-set", 1, 0, O_PSET}, CLI_PIPE_TUNE},
+    {{"out", 1, 0, O_OUT}, CLI_PIPE_OUT},
+    {{"help", 0, 0, O_HELP}, CLI_PIPE_EVAL},
+};
+enum { NOPTIONS = sizeof options / sizeof options[0] };
+
+static int parse_solver(const char *cmd, const char *text, int *solver) {
+  if (strcmp(text, "ceres") == 0) *solver = IDENT_SOLVER_CERES;
+  else if (strcmp(text, "ipopt") == 0) *solver = IDENT_SOLVER_IPOPT;
+  else return cli_usage_error(cmd, "--solver '%s' (allowed ceres, ipopt)", text);
+  return 0;
+}
+
+static int parse_param_set(const char *cmd, const char *text, double *out) {
+  int rc = cli_parse_double(cmd, "--param-set", text, 0, TUNE_MD_MAX_INDEX - 1, out);
+  if (!rc && *out != floor(*out))
+    rc = cli_usage_error(cmd, "--param-set: '%s' is not a whole number (allowed 0 .. 5)", text);
+  return rc;
+}
+
+/* One option; 1 for --help. */
+static int parse_option(const char *cmd, int o, cli_pipe_args *a) {
+  switch (o) {
+    case O_SET: return cli_add_set(&a->margs, optarg);
+    case O_SOLVER: return parse_solver(cmd, optarg, &a->solver);
+    case O_PARAMS: a->params = optarg; return 0;
+    case O_JSON: a->json = 1; return 0;
+    case O_NOISE: return cli_parse_double(cmd, "--noise-um", optarg, 0.001, 1000, &a->noise_um);
+    case O_ZONES: a->zones = 1; return 0;
+    case O_MISSING: a->allow_missing = 1; return 0;
+    case O_NONUIS: a->no_nuisance = 1; return 0;
+    case O_NOCE: a->no_ce = 1; return 0;
+    case O_NOCACHE: a->no_cache = 1; return 0;
+    case O_THREADS: return cli_parse_double(cmd, "--threads", optarg, 1, 256, &a->threads);
+    case O_MD: a->md_path = optarg; return 0;
+    case O_LISTING: a->listing = optarg; return 0;
+    case O_AXMAP: a->axis_map = optarg; return 0;
+    case O_PSET: return parse_param_set(cmd, optarg, &a->param_set);
+    case O_OUT: a->out = optarg; return 0;
+    default: return 1;
+  }
+}
+
+int cli_pipe_parse(const char *cmd, const char *usage, unsigned groups, int argc, char **argv, cli_pipe_args *a) {
+  struct option lo[NOPTIONS + 1];
+  int n = 0;
+  for (int i = 0; i < NOPTIONS; i++)
+    if (options[i].group & groups) lo[n++] = options[i].o;
+  memset(&lo[n], 0, sizeof lo[n]);
+  memset(a, 0, sizeof *a);
+  int o, rc = 0;
+  opterr = 0;
+  optind = 1;
+  while (!rc && (o = getopt_long(argc, argv, "", lo, NULL)) != -1) {
+    if (o == O_HELP) {
+      fputs(usage, stdout);
+      return -1;
+    }
+    if (o < O_SET) return cli_usage_error(cmd, "unknown or incomplete option '%s'", argv[optind - 1]);
+    rc = parse_option(cmd, o, a);
+  }
+  if (rc) return rc;
+  int npos = argc - optind;
+  if (npos < 1) return cli_usage_error(cmd, "missing the measurement MEASURED.csv");
+  if (npos > 2) return cli_usage_error(cmd, "unexpected argument '%s'", argv[optind + 2]);
+  if (npos == 2) a->margs.case_spec = argv[optind++];
+  a->meas = argv[optind];
+  return 0;
+}
+
+/* ---- the stages ---------------------------------------------------------------- */
+
+int cli_pipe_md(const cli_pipe_args *a, tune_axis_map *map, tune_md **md) {
+  dyn_err err;
+  dyn_err_clear(&err);
+  *md = NULL;
+  tune_axis_map_default(map);
+  if (a->axis_map && tune_axis_map_parse(a->axis_map, map, &err)) return cli_fail(&err);
+  if (!a->md_path) return 0;
+  if (!(*md = calloc(1, sizeof **md))) return cli_fail(&(dyn_err){DYN_ENOMEM, "out of memory"});
+  if (tune_md_read_file(a->md_path, map, *md, &err)) {
+    free(*md);
+    *md = NULL;
+    return cli_fail(&err);
+  }
+  return 0;
+}
+
+int cli_pipe_measurement(const cli_pipe_args *a, const sim_machine *m, sim_piece *pc, sim_meas *ms) {
+  dyn_err err;
+  dyn_err_clear(&err);
+  sim_meas_read_opts ro;
+  sim_meas_read_opts_init(&ro);
+  ro.allow_missing = a->allow_missing;
+  if (sim_piece_build(m, SIM_PIECE_S, pc, &err) || sim_meas_read_csv_opts(a->meas, pc, &ro, ms, &err))
+    return cli_fail(&err);
+  return 0;
+}
+
+int cli_pipe_tables(const cli_pipe_args *a, const sim_machine *m, sim_sens_table *t) {
+  sim_sens_opts so;
+  sim_sens_opts_init(&so);
+  so.piece = SIM_PIECE_S;
+  memset(t, 0, sizeof *t);
+  return cli_sensitivity_tables(m, &so, !a->no_cache, t);
+}
+
+int cli_pipe_evaluate(const cli_pipe_args *a, const sim_piece *pc, const sim_sens_table *t, const sim_meas *ms,
+                      eval_input *ce, ce_eval_result *r) {
+  dyn_err err;
+  dyn_err_clear(&err);
+  ce_eval_opts eo;
+  ce_eval_opts_init(&eo);
+  eo.noise_sigma = a->noise_um * 1e-6;
+  memset(ce, 0, sizeof *ce);
+  memset(r, 0, sizeof *r);
+  if (eval_input_init(ce, pc, t, ms, &err) || ce_evaluate(&ce->in, &eo, r, &err)) return cli_fail(&err);
+  return 0;
+}
+
+int cli_pipe_unknowns(const cli_pipe_args *a, const sim_machine *m, ident_set *s) {
+  dyn_err err;
+  dyn_err_clear(&err);
+  return ident_set_build(m, a->params, !a->no_nuisance, s, &err) ? cli_fail(&err) : 0;
+}
+
+/* The CE ranking's best model as a start: from t, or from m's tables. */
+static int ce_start(const cli_pipe_args *a, const sim_machine *m, const ident_set *s, const sim_piece *pc,
+                    const sim_meas *ms, const sim_sens_table *t, double *p0, int *found) {
+  sim_sens_table own;
+  int rc = 0, mine = !t;
+  if (mine && !(rc = cli_pipe_tables(a, m, &own))) t = &own;
+  dyn_err err;
+  dyn_err_clear(&err);
+  if (!rc && ident_ce_start(s, pc, t, ms, p0, found, &err)) rc = cli_fail(&err);
+  if (mine) sim_sens_table_free(&own);
+  return rc;
+}
+
+static void progress(void *ctx, const char *stage, int evals) {
+  fprintf(stderr, "\r%s: %d simulations (%s)   ", (const char *)ctx, evals, stage);
+  fflush(stderr);
+}
+
+int cli_pipe_identify(const cli_pipe_args *a, const char *label, const sim_machine *m, const ident_set *s,
+                      const sim_piece *pc, const sim_meas *ms, const sim_sens_table *t, ident_result *r) {
+  memset(r, 0, sizeof *r);
+  double p0[IDENT_MAX_UNKNOWNS];
+  int found = 0, rc;
+  if (!a->no_ce && (rc = ce_start(a, m, s, pc, ms, t, p0, &found))) return rc;
+  dyn_err err;
+  dyn_err_clear(&err);
+  ident_model_opts mo;
+  ident_model_opts_init(&mo);
+  mo.zones = a->zones;
+  mo.threads = (int)a->threads;
+  if (isatty(fileno(stderr))) {
+    mo.progress = progress;
+    mo.progress_ctx = (void *)label;
+  }
+  ident_model *mod = NULL;
+  if (ident_model_create(m, s, pc, ms, &mo, &mod, &err)) return cli_fail(&err);
+  ident_opts o;
+  ident_opts_init(&o);
+  o.solver = a->solver;
+  o.noise = a->noise_um * 1e-6;
+  o.start = found ? p0 : NULL;
+  rc = ident_solve(mod, &o, r, &err);
+  if (mo.progress) fprintf(stderr, "\n");
+  ident_model_free(&mod);
+  return rc ? cli_fail(&err) : 0;
+}
+
+int cli_pipe_tune(const cli_pipe_args *a, const char *label, const sim_machine *m, const ident_set *s,
+                  const ident_result *r, const tune_md *md, tune_result **out) {
+  tune_opts o;
+  tune_opts_init(&o);
+  o.param_set = (int)a->param_set;
+  tune_result *t = *out = calloc(1, sizeof *t);
+  if (!t) return cli_fail(&(dyn_err){DYN_ENOMEM, "out of memory"});
+  if (isatty(fileno(stderr))) fprintf(stderr, "%s: checking the proposal by simulation\n", label);
+  dyn_err err;
+  dyn_err_clear(&err);
+  return tune_propose(m, s, r, md, &o, t, &err) ? cli_fail(&err) : 0;
+}
+
+void cli_pipe_listing_title(const sim_machine *m, const cli_pipe_args *a, char *buf, size_t n) {
+  snprintf(buf, n, "%s, measured %s", m->name, a->meas);
+}
+
+/* ---- texts ---------------------------------------------------------------------- */
+
+const char *const cli_cause_label[SIM_SENS_NMODES] = {"kv", "vel_loop (Kvp, Ti)", "accel", "jerk", "backlash"};
+
+double cli_cause_change(int row, double alpha, const eval_input *c, const char **unit) {
+  int axis = row / SIM_SENS_NMODES, mode = row % SIM_SENS_NMODES;
+  if (mode == SIM_SENS_BACKLASH) {
+    *unit = sim_param_unit(sim_param_find("axis", "backlash"), axis);
+    return alpha * c->step[row];
+  }
+  *unit = "%";
+  return 100 * alpha * c->step[row];
+}
+
+void cli_cause_text(int row, double alpha, const eval_input *c, char *buf, size_t n) {
+  const char *unit;
+  double v = cli_cause_change(row, alpha, c, &unit);
+  double step = row % SIM_SENS_NMODES == SIM_SENS_BACKLASH ? c->step[row] : 100 * c->step[row];
+  snprintf(buf, n, "%s %s: alpha %.2f x (%+.4g %s) = %+.4g %s", sim_axis_names[row / SIM_SENS_NMODES],
+           cli_cause_label[row % SIM_SENS_NMODES], alpha, step, unit, v, unit);
+}
+
+void cli_identifiable_text(const ident_estimate *e, char *buf, size_t n) {
+  snprintf(buf, n, "%s%s", e->identifiable ? "yes" : e->undetermined ? "no (undetermined)" : "no (prior)",
+           e->at_bound ? (e->at_bound < 0 ? ", at lower bound" : ", at upper bound") : "");
+}
+
+cJSON *cli_unknown_json(const ident_unknown *u, const ident_estimate *e, int full) {
+  cJSON *o = cJSON_CreateObject();
+  cJSON_AddStringToObject(o, "axis", u->kind == IDENT_U_SERVO ? sim_axis_names[u->axis] : "kinematics");
+  cJSON_AddStringToObject(o, "name", u->name);
+  cJSON_AddNumberToObject(o, "nominal", u->nominal);
+  cJSON_AddNumberToObject(o, "value", e->value);
+  cJSON_AddNumberToObject(o, "std", e->std);
+  cJSON_AddStringToObject(o, "unit", u->unit);
+  cJSON_AddBoolToObject(o, "identifiable", e->identifiable);
+  if (full) {
+    cJSON_AddBoolToObject(o, "undetermined", e->undetermined);
+    cJSON_AddNumberToObject(o, "at_bound", e->at_bound);
+  }
+  return o;
+}

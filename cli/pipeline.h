@@ -1,0 +1,104 @@
+/* The measured-piece pipeline shared by `evaluate`, `identify`, `tune` and
+ * `report`: their options, the measurement on the machine's S piece, the
+ * sensitivity tables, the evaluation, the identification with its CE start
+ * and the tuning proposal. One place, so that the commands cannot compute
+ * the same thing differently. Every function prints its error and returns
+ * the exit code on failure, 0 on success. */
+#ifndef DYNACC_CLI_PIPELINE_H
+#define DYNACC_CLI_PIPELINE_H
+
+#include "ce/evaluate.h"
+#include "cli.h"
+#include "eval/input.h"
+#include "ident/identify.h"
+#include "ident/tune.h"
+#include "sim/meas.h"
+#include "sim/sensitivity.h"
+
+/* Option groups a command accepts. */
+enum {
+  CLI_PIPE_EVAL = 1u << 0,    /* --set --noise-um --allow-missing --no-cache (and --help) */
+  CLI_PIPE_JSON = 1u << 1,    /* --json */
+  CLI_PIPE_IDENT = 1u << 2,   /* --solver --params --zones --no-nuisance --no-ce-start --threads */
+  CLI_PIPE_TUNE = 1u << 3,    /* --md --axis-map --param-set */
+  CLI_PIPE_LISTING = 1u << 4, /* --listing FILE */
+  CLI_PIPE_OUT = 1u << 5,     /* --out DIR */
+};
+
+typedef struct cli_pipe_args {
+  cli_machine_args margs;
+  const char *meas;           /* the measurement (positional) */
+  const char *params;         /* --params, NULL = all 25 */
+  const char *md_path, *listing, *axis_map, *out;
+  double noise_um;            /* 0 = estimated */
+  double threads;             /* 0 = default */
+  double param_set;
+  int solver, json, zones, allow_missing, no_nuisance, no_ce, no_cache;
+} cli_pipe_args;
+
+/* Parses `cmd [CASE] MEASURED.csv [options]` with the options of groups
+ * into a (cleared first). Returns 0, -1 after printing usage for --help, or
+ * the exit code of a usage error (printed). */
+int cli_pipe_parse(const char *cmd, const char *usage, unsigned groups, int argc, char **argv, cli_pipe_args *a);
+
+/* --axis-map into map and the --md listing into *md (NULL without --md;
+ * free() it). */
+int cli_pipe_md(const cli_pipe_args *a, tune_axis_map *map, tune_md **md);
+
+/* The S piece of m and the measurement on its plan (--allow-missing). */
+int cli_pipe_measurement(const cli_pipe_args *a, const sim_machine *m, sim_piece *pc, sim_meas *ms);
+
+/* The sensitivity tables of m's S piece (default change sizes), through the
+ * cache unless --no-cache; free with sim_sens_table_free (also on failure). */
+int cli_pipe_tables(const cli_pipe_args *a, const sim_machine *m, sim_sens_table *t);
+
+/* The comprehensive evaluation of the measurement (--noise-um). ce and r
+ * are filled; free them with eval_input_free, ce_eval_result_free (also on
+ * failure). */
+int cli_pipe_evaluate(const cli_pipe_args *a, const sim_piece *pc, const sim_sens_table *t, const sim_meas *ms,
+                      eval_input *ce, ce_eval_result *r);
+
+/* The unknowns of m (--params, --no-nuisance). */
+int cli_pipe_unknowns(const cli_pipe_args *a, const sim_machine *m, ident_set *s);
+
+/* The identification as `dynacc identify` runs it: the CE start (unless
+ * --no-ce-start; from t, or from the tables of m computed here when t is
+ * NULL), the model (--zones, --threads), the solve (--solver, --noise-um).
+ * label prefixes the progress line on a terminal ("identify: N
+ * simulations (stage)"). r is filled; free with ident_result_free (also on
+ * failure). */
+int cli_pipe_identify(const cli_pipe_args *a, const char *label, const sim_machine *m, const ident_set *s,
+                      const sim_piece *pc, const sim_meas *ms, const sim_sens_table *t, ident_result *r);
+
+/* The proposal as `dynacc tune` makes it (--param-set), checked by
+ * simulation. *out is allocated (free() it, also on failure; NULL when out
+ * of memory). label prefixes the line on a terminal. */
+int cli_pipe_tune(const cli_pipe_args *a, const char *label, const sim_machine *m, const ident_set *s,
+                  const ident_result *r, const tune_md *md, tune_result **out);
+
+/* The listing title of `tune`: "MACHINE, measured FILE". */
+void cli_pipe_listing_title(const sim_machine *m, const cli_pipe_args *a, char *buf, size_t n);
+
+/* ---- the texts of a cause (evaluate, report) ----------------------------- */
+
+/* "kv", "vel_loop (Kvp, Ti)", ... by SIM_SENS_* mode. */
+extern const char *const cli_cause_label[SIM_SENS_NMODES];
+
+/* The parameter change alpha x the table step of row in edge terms:
+ * percent, or mm / deg for backlash (*unit). */
+double cli_cause_change(int row, double alpha, const eval_input *c, const char **unit);
+
+/* "X kv: alpha 0.98 x (-10 %) = -9.8 %" into buf. */
+void cli_cause_text(int row, double alpha, const eval_input *c, char *buf, size_t n);
+
+/* The identifiable column of `identify`: "yes", "no (undetermined)", "no
+ * (prior)", with ", at lower bound" / ", at upper bound". */
+void cli_identifiable_text(const ident_estimate *e, char *buf, size_t n);
+
+/* One unknown as JSON, the keys of `identify --json`: axis ("kinematics"
+ * for nuisance), name, nominal, value, std, unit, identifiable, and with
+ * full also undetermined, at_bound (`tune --json` leaves those out). */
+struct cJSON;
+struct cJSON *cli_unknown_json(const ident_unknown *u, const ident_estimate *e, int full);
+
+#endif
