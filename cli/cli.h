@@ -43,6 +43,8 @@ int cli_usage_error(const char *cmd, const char *fmt, ...) __attribute__((format
 int cli_parse_double(const char *cmd, const char *opt, const char *text, double lo, double hi, double *out);
 
 /* Parses --piece s|cone|circle. */
+/* A whole number in [lo, hi] (same messages as cli_parse_double, plus "not a whole number"). */
+int cli_parse_count(const char *cmd, const char *opt, const char *text, int lo, int hi, int *out);
 int cli_parse_piece(const char *cmd, const char *text, int *piece);
 
 /* Writes a file atomically through writer(stream, ctx, err), which returns

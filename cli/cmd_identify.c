@@ -12,6 +12,7 @@ static const char usage[] =
     "usage: dynacc identify [CASE] MEASURED.csv [--set AXIS.PARAM=VALUE]... [--solver ceres|ipopt]\n"
     "                       [--params X.kv,A.backlash,...] [--json] [--noise-um S] [--zones]\n"
     "                       [--allow-missing] [--no-nuisance] [--no-ce-start] [--no-cache] [--threads N]\n"
+    "                       [--max-iterations N]\n"
     "\n"
     "Identifies the servo parameters of the machine CASE (default: the embedded default case)\n"
     "from a measured S piece: Kv, velocity loop (Kvp/Ti), acceleration and jerk limits and\n"
@@ -26,7 +27,8 @@ static const char usage[] =
     "  --no-nuisance     do not estimate set-up and axis locations\n"
     "  --no-ce-start     start from the nominal machine only (no CE ranking start)\n"
     "  --no-cache        recompute the sensitivity tables of the CE start\n"
-    "  --threads N       threads of the finite-difference Jacobian (default: all)\n";
+    "  --threads N       threads of the finite-difference Jacobian (default: all)\n"
+    "  --max-iterations N  solver iterations (default 50); at the limit: exit 8, not converged\n";
 
 /* ---- output ------------------------------------------------------------------ */
 
@@ -57,6 +59,8 @@ static void print_json(const sim_machine *m, const char *meas, const ident_set *
   cJSON_AddStringToObject(o, "solver", solver ? "ipopt" : "ceres");
   cJSON_AddBoolToObject(o, "converged", r->converged);
   cJSON_AddStringToObject(o, "status", r->status_text);
+  cJSON_AddStringToObject(o, "solver_status", r->solver_status);
+  cJSON_AddStringToObject(o, "hint", r->hint);
   cJSON_AddNumberToObject(o, "rms_um", r->rms_um);
   cJSON_AddNumberToObject(o, "sigma_um", r->sigma * 1e6);
   cJSON_AddBoolToObject(o, "sigma_estimated", r->sigma_estimated);
@@ -84,6 +88,7 @@ static int run(const cli_pipe_args *c, const sim_machine *m, sim_piece *pc, sim_
   rc = cli_pipe_identify(c, "identify", m, &s, pc, ms, NULL, &r);
   if (!rc && c->json) print_json(m, c->meas, &s, &r, c->solver);
   else if (!rc) print_report(m, &s, &r, c->solver);
+  if (!rc) rc = cli_pipe_unconverged("identify", &r);
   ident_result_free(&r);
   return rc;
 }

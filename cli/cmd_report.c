@@ -17,6 +17,7 @@ static const char usage[] =
     "                     [--solver ceres|ipopt] [--md FILE] [--axis-map AX1=X,...] [--param-set N]\n"
     "                     [--noise-um S] [--zones] [--allow-missing] [--no-nuisance] [--no-ce-start]\n"
     "                     [--no-cache] [--threads N]\n"
+    "                     [--max-iterations N]\n"
     "\n"
     "Evaluates, identifies and tunes the machine CASE (default: the embedded default case) from a\n"
     "measured S piece as `dynacc evaluate`, `identify` and `tune` do, and writes one self-contained\n"
@@ -36,7 +37,8 @@ static const char usage[] =
     "  --no-nuisance     do not estimate set-up and axis locations\n"
     "  --no-ce-start     start the identification from the nominal machine only\n"
     "  --no-cache        recompute the sensitivity tables\n"
-    "  --threads N       threads of the finite-difference Jacobian (default: all)\n";
+    "  --threads N       threads of the finite-difference Jacobian (default: all)\n"
+    "  --max-iterations N  solver iterations (default 50); at the limit: exit 8, not converged\n";
 
 /* ---- the output directory ------------------------------------------------------------- */
 
@@ -164,6 +166,7 @@ static int analyse(const cli_pipe_args *a, const tune_md *md, report_state *st) 
       (rc = cli_pipe_evaluate(a, &st->pc, &st->t, &st->ms, &st->ce, &st->ev)))
     return rc;
   if ((rc = cli_pipe_identify(a, "report: identify", &st->m, &st->s, &st->pc, &st->ms, &st->t, &st->id)) ||
+      (rc = cli_pipe_unconverged("report", &st->id)) ||
       (rc = cli_pipe_tune(a, "report", &st->m, &st->s, &st->id, md, &st->tn)))
     return rc;
   return pictures(a, st);

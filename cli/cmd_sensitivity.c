@@ -248,9 +248,7 @@ static int parse(int argc, char **argv, sens_cli *c) {
         c->opts.backlash = v * 1e-3;
         break;
       case O_THR:
-        rc = cli_parse_double("sensitivity", "--threads", optarg, 1, 256, &v);
-        if (!rc && v != floor(v)) rc = cli_usage_error("sensitivity", "--threads: %s is not a whole number (allowed 1 .. 256)", optarg);
-        c->opts.threads = (int)v;
+        rc = cli_parse_count("sensitivity", "--threads", optarg, 1, 256, &c->opts.threads);
         break;
       case O_NOCACHE: c->no_cache = 1; break;
       case O_HELP: fputs(usage, stdout); return -1;

@@ -14,6 +14,7 @@ static const char usage[] =
     "                   [--axis-map AX1=X,AX2=Y,...] [--param-set N] [--params X.kv,...] [--json]\n"
     "                   [--noise-um S] [--no-nuisance] [--solver ceres|ipopt] [--zones] [--allow-missing]\n"
     "                   [--no-ce-start] [--no-cache] [--threads N]\n"
+    "                   [--max-iterations N]\n"
     "\n"
     "Identifies the machine CASE (the design; default: the embedded default case) from a measured\n"
     "S piece as `dynacc identify` does, then proposes controller changes that restore the design:\n"
@@ -34,7 +35,8 @@ static const char usage[] =
     "  --allow-missing   allow plan points that the file does not give\n"
     "  --no-ce-start     start from the nominal machine only\n"
     "  --no-cache        recompute the sensitivity tables of the CE start\n"
-    "  --threads N       threads of the finite-difference Jacobian (default: all)\n";
+    "  --threads N       threads of the finite-difference Jacobian (default: all)\n"
+    "  --max-iterations N  solver iterations (default 50); at the limit: exit 8, not converged\n";
 
 /* ---- output ------------------------------------------------------------------ */
 
@@ -171,7 +173,8 @@ static int run(const cli_pipe_args *c, const sim_machine *m, const tune_axis_map
   ident_result r;
   tune_result *t = NULL;
   memset(&r, 0, sizeof r);
-  if (!(rc = cli_pipe_measurement(c, m, pc, ms)) && !(rc = cli_pipe_identify(c, "tune: identify", m, &s, pc, ms, NULL, &r)))
+  if (!(rc = cli_pipe_measurement(c, m, pc, ms)) && !(rc = cli_pipe_identify(c, "tune: identify", m, &s, pc, ms, NULL, &r)) &&
+      !(rc = cli_pipe_unconverged("tune", &r)))
     rc = cli_pipe_tune(c, "tune", m, &s, &r, md, &t);
   char title[1400];
   cli_pipe_listing_title(m, c, title, sizeof title);

@@ -50,8 +50,17 @@ int cli_parse_double(const char *cmd, const char *opt, const char *text, double 
   double v = strtod(text, &end);
   if (end == text || *end || errno || !isfinite(v))
     return cli_usage_error(cmd, "%s: '%s' is not a number", opt, text);
-  if (v < lo || v > hi) return cli_usage_error(cmd, "%s: %g is out of range (allowed %g .. %g)", opt, v, lo, hi);
+  if (v < lo || v > hi) return cli_usage_error(cmd, "%s: %.15g is out of range (allowed %.15g .. %.15g)", opt, v, lo, hi);
   *out = v;
+  return 0;
+}
+
+int cli_parse_count(const char *cmd, const char *opt, const char *text, int lo, int hi, int *out) {
+  double v = 0;
+  int rc = cli_parse_double(cmd, opt, text, lo, hi, &v);
+  if (rc) return rc;
+  if (v != floor(v)) return cli_usage_error(cmd, "%s: %s is not a whole number (allowed %d .. %d)", opt, text, lo, hi);
+  *out = (int)v;
   return 0;
 }
 

@@ -13,7 +13,7 @@
 /* ---- options ------------------------------------------------------------------ */
 
 enum { O_SET = 256, O_JSON, O_NOISE, O_MISSING, O_NOCACHE, O_SOLVER, O_PARAMS, O_ZONES, O_NONUIS, O_NOCE,
-       O_THREADS, O_MD, O_LISTING, O_AXMAP, O_PSET, O_OUT, O_HELP };
+       O_THREADS, O_MAXIT, O_MD, O_LISTING, O_AXMAP, O_PSET, O_OUT, O_HELP };
 
 typedef struct pipe_option {
   struct option o;
@@ -32,6 +32,7 @@ static const pipe_option options[] = {
     {{"no-ce-start", 0, 0, O_NOCE}, CLI_PIPE_IDENT},
     {{"no-cache", 0, 0, O_NOCACHE}, CLI_PIPE_EVAL},
     {{"threads", 1, 0, O_THREADS}, CLI_PIPE_IDENT},
+    {{"max-iterations", 1, 0, O_MAXIT}, CLI_PIPE_IDENT},
     {{"md", 1, 0, O_MD}, CLI_PIPE_TUNE},
     {{"listing", 1, 0, O_LISTING}, CLI_PIPE_LISTING},
     {{"axis-map", 1, 0, O_AXMAP}, CLI_PIPE_TUNE},
@@ -68,7 +69,8 @@ static int parse_option(const char *cmd, int o, cli_pipe_args *a) {
     case O_NONUIS: a->no_nuisance = 1; return 0;
     case O_NOCE: a->no_ce = 1; return 0;
     case O_NOCACHE: a->no_cache = 1; return 0;
-    case O_THREADS: return cli_parse_double(cmd, "--threads", optarg, 1, 256, &a->threads);
+    case O_THREADS: return cli_parse_count(cmd, "--threads", optarg, 1, 256, &a->threads);
+    case O_MAXIT: return cli_parse_count(cmd, "--max-iterations", optarg, 1, 10000, &a->max_iterations);
     case O_MD: a->md_path = optarg; return 0;
     case O_LISTING: a->listing = optarg; return 0;
     case O_AXMAP: a->axis_map = optarg; return 0;
@@ -88,12 +90,13 @@ int cli_pipe_parse(const char *cmd, const char *usage, unsigned groups, int argc
   int o, rc = 0;
   opterr = 0;
   optind = 1;
-  while (!rc && (o = getopt_long(argc, argv, "", lo, NULL)) != -1) {
+  while (!rc && (o = getopt_long(argc, argv, ":", lo, NULL)) != -1) {
     if (o == O_HELP) {
       fputs(usage, stdout);
       return -1;
     }
-    if (o < O_SET) return cli_usage_error(cmd, "unknown or incomplete option '%s'", argv[optind - 1]);
+    if (o == ':') return cli_usage_error(cmd, "option '%s' needs a value", argv[optind - 1]);
+    if (o < O_SET) return cli_usage_error(cmd, "unknown option '%s'", argv[optind - 1]);
     rc = parse_option(cmd, o, a);
   }
   if (rc) return rc;
@@ -190,7 +193,7 @@ int cli_pipe_identify(const cli_pipe_args *a, const char *label, const sim_machi
   ident_model_opts mo;
   ident_model_opts_init(&mo);
   mo.zones = a->zones;
-  mo.threads = (int)a->threads;
+  mo.threads = a->threads;
   if (isatty(fileno(stderr))) {
     mo.progress = progress;
     mo.progress_ctx = (void *)label;
@@ -202,10 +205,19 @@ int cli_pipe_identify(const cli_pipe_args *a, const char *label, const sim_machi
   o.solver = a->solver;
   o.noise = a->noise_um * 1e-6;
   o.start = found ? p0 : NULL;
+  if (a->max_iterations) o.max_iterations = a->max_iterations;
   rc = ident_solve(mod, &o, r, &err);
   if (mo.progress) fprintf(stderr, "\n");
   ident_model_free(&mod);
   return rc ? cli_fail(&err) : 0;
+}
+
+int cli_pipe_unconverged(const char *label, const ident_result *r) {
+  if (r->converged) return 0;
+  int code = r->solver_code ? r->solver_code : DYN_ENOCONV;
+  fprintf(stderr, "dynacc %s: the identification did not converge (%s)%s%s\n", label,
+          r->solver_status[0] ? r->solver_status : r->status_text, r->hint[0] ? ": " : "", r->hint);
+  return dyn_status_exit_code(code);
 }
 
 int cli_pipe_tune(const cli_pipe_args *a, const char *label, const sim_machine *m, const ident_set *s,

@@ -19,7 +19,7 @@
 enum {
   CLI_PIPE_EVAL = 1u << 0,    /* --set --noise-um --allow-missing --no-cache (and --help) */
   CLI_PIPE_JSON = 1u << 1,    /* --json */
-  CLI_PIPE_IDENT = 1u << 2,   /* --solver --params --zones --no-nuisance --no-ce-start --threads */
+  CLI_PIPE_IDENT = 1u << 2,   /* --solver --params --zones --no-nuisance --no-ce-start --threads --max-iterations */
   CLI_PIPE_TUNE = 1u << 3,    /* --md --axis-map --param-set */
   CLI_PIPE_LISTING = 1u << 4, /* --listing FILE */
   CLI_PIPE_OUT = 1u << 5,     /* --out DIR */
@@ -31,7 +31,8 @@ typedef struct cli_pipe_args {
   const char *params;         /* --params, NULL = all 25 */
   const char *md_path, *listing, *axis_map, *out;
   double noise_um;            /* 0 = estimated */
-  double threads;             /* 0 = default */
+  int threads;                /* 0 = default */
+  int max_iterations;         /* --max-iterations; 0 = the library's default (50) */
   double param_set;
   int solver, json, zones, allow_missing, no_nuisance, no_ce, no_cache;
 } cli_pipe_args;
@@ -69,6 +70,12 @@ int cli_pipe_unknowns(const cli_pipe_args *a, const sim_machine *m, ident_set *s
  * failure). */
 int cli_pipe_identify(const cli_pipe_args *a, const char *label, const sim_machine *m, const ident_set *s,
                       const sim_piece *pc, const sim_meas *ms, const sim_sens_table *t, ident_result *r);
+
+/* After cli_pipe_identify: 0 if r converged; else prints "LABEL: the
+ * identification did not converge (SOLVER_STATUS): HINT" on stderr and returns
+ * the exit code of r->solver_code (8 for an iteration limit). identify prints
+ * its (best-point) result first; tune and report make no proposal from it. */
+int cli_pipe_unconverged(const char *label, const ident_result *r);
 
 /* The proposal as `dynacc tune` makes it (--param-set), checked by
  * simulation. *out is allocated (free() it, also on failure; NULL when out

@@ -507,7 +507,7 @@ const char *ident_lsq_hint(int t) {
   switch (t) {
     case IDENT_LSQ_CONVERGENCE: return "";
     case IDENT_LSQ_MAX_ITERATIONS:
-      return "x is the best point found; raise the iteration limit or start closer to the solution (e.g. the CE "
+      return "the estimate is the best point found; raise the iteration limit or start closer to the solution (e.g. the CE "
              "start)";
     case IDENT_LSQ_FAILURE:
       return "the residuals could not be evaluated at the start or the linear algebra failed; check that the "

@@ -44,5 +44,19 @@ head -5 "$tmp/x.csv" > "$tmp/short.csv"
 check "missing points exit 3" expect_exit 3 "$bin" identify "$tmp/short.csv" --params X.kv --no-nuisance
 check "missing points message" grep -qi "missing" "$tmp/err"
 
+# the iteration limit: best point printed, converged false, solver status and hint, exit 8
+check "iteration limit exits 8" expect_exit 8 "$bin" identify "$tmp/x.csv" --params X.kv --no-nuisance --no-ce-start \
+  --max-iterations 1 --json
+check "iteration limit message" grep -q "did not converge (NO_CONVERGENCE).*iteration limit" "$tmp/err"
+check "iteration limit json" jq -e '(.converged == false) and (.solver_status == "NO_CONVERGENCE")
+  and (.hint | length > 0)' "$tmp/out"
+check "tune refuses an unconverged identification" expect_exit 8 "$bin" tune "$tmp/x.csv" --params X.kv \
+  --no-nuisance --no-ce-start --max-iterations 1 --json
+check "tune prints no proposal" test ! -s "$tmp/out"
+check "bad --max-iterations" expect_exit 2 "$bin" identify "$tmp/x.csv" --max-iterations 0.5
+check "bad --threads" expect_exit 2 "$bin" identify "$tmp/x.csv" --threads 1.5
+check "missing option value" expect_exit 2 "$bin" identify "$tmp/x.csv" --params
+check "missing option value message" grep -q "option '--params' needs a value" "$tmp/err"
+
 echo "$passes passed, $fails failed"
 [ "$fails" -eq 0 ]
