@@ -76,10 +76,10 @@ static void print_report(const sim_machine *m, const ident_set *s, const ident_r
   }
   const tune_prediction *p = &t->pred;
   printf("\npredicted contour error (identified machine, noise-free)\n");
-  printf("  %-6s %14s %14s\n", "zone", "before |e| um", "after |e| um");
+  printf("  %-6s %14s %14s %14s %14s\n", "zone", "before |e| um", "after |e| um", "before max um", "after max um");
   for (int z = 0; z < p->nzones; z++)
-    printf("  %-6s %14.3f %14.3f\n", p->zone_names[z], p->before_zone_mean_abs[z] * 1e6,
-           p->after_zone_mean_abs[z] * 1e6);
+    printf("  %-6s %14.3f %14.3f %14.3f %14.3f\n", p->zone_names[z], p->before_zone_mean_abs[z] * 1e6,
+           p->after_zone_mean_abs[z] * 1e6, p->before_zone_max_abs[z] * 1e6, p->after_zone_max_abs[z] * 1e6);
   printf("  %-6s %14.3f %14.3f\n", "mean", p->before_mean_abs * 1e6, p->after_mean_abs * 1e6);
   printf("  %-6s %14.3f %14.3f\n", "max", p->before_max_abs * 1e6, p->after_max_abs * 1e6);
   printf("\nlisting\n");
@@ -131,6 +131,8 @@ static cJSON *predicted_json(const tune_prediction *p) {
     cJSON_AddStringToObject(zo, "zone", p->zone_names[z]);
     cJSON_AddNumberToObject(zo, "before_mean_abs_um", p->before_zone_mean_abs[z] * 1e6);
     cJSON_AddNumberToObject(zo, "after_mean_abs_um", p->after_zone_mean_abs[z] * 1e6);
+    cJSON_AddNumberToObject(zo, "before_max_abs_um", p->before_zone_max_abs[z] * 1e6);
+    cJSON_AddNumberToObject(zo, "after_max_abs_um", p->after_zone_max_abs[z] * 1e6);
     cJSON_AddItemToArray(zs, zo);
   }
   return o;

@@ -339,13 +339,19 @@ static int sec_changes(FILE *o, const report_inputs *d, dyn_err *err) {
 
 /* ---- 7 prediction ------------------------------------------------------------------------ */
 
-static void pred_row(FILE *o, const char *name, double before, double after) {
-  fputs("<tr>", o);
-  td_text(o, name);
+static void pred_cells(FILE *o, double before, double after) {
   td_num(o, "%.3f", before * 1e6);
   td_num(o, "%.3f", after * 1e6);
   if (before > 0) td_num(o, "%+.1f", 100 * (after / before - 1));
   else td_text(o, "");
+}
+
+/* One row: mean before/after/change, then max before/after/change (max_before < 0: none). */
+static void pred_row(FILE *o, const char *name, double before, double after, double max_before, double max_after) {
+  fputs("<tr>", o);
+  td_text(o, name);
+  pred_cells(o, before, after);
+  if (max_before >= 0) pred_cells(o, max_before, max_after);
   fputs("</tr>\n", o);
 }
 
@@ -355,12 +361,14 @@ static void sec_prediction(FILE *o, const report_inputs *d) {
   fprintf(o, "<p>Noise-free simulation of the identified machine as it is (before) and with the proposal "
              "applied (after); %d check simulation(s).</p>\n<table>\n",
           p->simulations + 1);
-  th_row(o, "zone;before mean |e| um;after mean |e| um;change %");
-  for (int z = 0; z < p->nzones; z++) pred_row(o, p->zone_names[z], p->before_zone_mean_abs[z], p->after_zone_mean_abs[z]);
+  th_row(o, "zone;before mean |e| um;after mean |e| um;change %;before max |e| um;after max |e| um;change %");
+  for (int z = 0; z < p->nzones; z++)
+    pred_row(o, p->zone_names[z], p->before_zone_mean_abs[z], p->after_zone_mean_abs[z], p->before_zone_max_abs[z],
+             p->after_zone_max_abs[z]);
   fputs("</table>\n<table>\n", o);
   th_row(o, "whole piece;before um;after um;change %");
-  pred_row(o, "mean |e|", p->before_mean_abs, p->after_mean_abs);
-  pred_row(o, "max |e|", p->before_max_abs, p->after_max_abs);
+  pred_row(o, "mean |e|", p->before_mean_abs, p->after_mean_abs, -1, 0);
+  pred_row(o, "max |e|", p->before_max_abs, p->after_max_abs, -1, 0);
   fputs("</table>\n</section>\n", o);
 }
 

@@ -555,6 +555,7 @@ static void fill_stats(const sim_result *r, int after, tune_prediction *p) {
   for (int z = 0; z < r->piece.nzones; z++) {
     memcpy(p->zone_names[z], r->piece.zone_names[z], sizeof p->zone_names[z]);
     (after ? p->after_zone_mean_abs : p->before_zone_mean_abs)[z] = r->zone[z].mean_abs;
+    (after ? p->after_zone_max_abs : p->before_zone_max_abs)[z] = r->zone[z].max_abs;
   }
   if (after) {
     p->after_mean_abs = r->mean_abs;

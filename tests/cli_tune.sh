@@ -55,6 +55,10 @@ check "X lowered, Y raised, unit" jqok '(.changes[]|select(.md=="MD32200" and .a
   and (.changes[]|select(.md=="MD32200" and .axis=="Y")|.new > .old)' "$tmp/t.json"
 check "MD32450 for A, not above the identified backlash" jqok '.changes[]|select(.md=="MD32450")|.axis=="A"
   and .new > .old and .new <= .identified' "$tmp/t.json"
+check "zone max between zone mean and piece max" jqok '.predicted as $p | [$p.zones[]
+  | (.before_max_abs_um >= .before_mean_abs_um) and (.after_max_abs_um >= .after_mean_abs_um)
+  and (.before_max_abs_um <= $p.before_max_abs_um) and (.after_max_abs_um <= $p.after_max_abs_um)] | all' "$tmp/t.json"
+check "one zone holds the piece max" jqok '.predicted as $p | [$p.zones[].after_max_abs_um] | max == $p.after_max_abs_um' "$tmp/t.json"
 check "predicted improvement" jqok '.predicted.after_mean_abs_um < 0.85 * .predicted.before_mean_abs_um' "$tmp/t.json"
 check "listing file written" grep -qE '^\$MA_POSCTRL_GAIN\[0,AX1\]=2\.[0-9]{5} ; X: was 2\.50, identified' "$tmp/p.lst"
 check "listing has the backlash" grep -qE '^\$MA_BACKLASH\[0,AX4\]=0\.[0-9]{5} ; A: was 0\.006' "$tmp/p.lst"

@@ -149,6 +149,7 @@ typedef struct tune_prediction {
   int nzones;
   char zone_names[SIM_MAX_ZONES][8];
   double before_zone_mean_abs[SIM_MAX_ZONES], after_zone_mean_abs[SIM_MAX_ZONES]; /* m */
+  double before_zone_max_abs[SIM_MAX_ZONES], after_zone_max_abs[SIM_MAX_ZONES];   /* m */
   int simulations;              /* runs of the check (after-machines tried) */
 } tune_prediction;
 
