@@ -15,10 +15,11 @@
  * prints how far the fast result is from CVODES and whether the 1- and
  * 2-thread results are bit-identical.
  *
- * Usage: bench_sim [-n RUNS] [-c CASE] [-nocv] [-v] [-servo] [-substeps] [-sens RUNS]
+ * Usage: bench_sim [-n RUNS] [-c CASE] [-nocv] [-v] [-servo] [-substeps] [-sens RUNS] [-stages]
  *   defaults: 11 runs, default.yaml; -nocv: no CVODES run; -v: per-axis
  *   counts; -servo: only the fast servo part; -substeps: the fast
- *   integrator without the combined cycle maps (substeps_only). */
+ *   integrator without the combined cycle maps (substeps_only); -stages:
+ *   only the CPU time of piece, tool path and feed plan of each pass. */
 #include <math.h>
 #include <omp.h>
 #include <stdio.h>
@@ -251,6 +252,45 @@ static int bench_servo(const sim_machine *m, const bench_cmds *bc, int threads, 
   return DYN_OK;
 }
 
+/* -stages: CPU time of each public stage before the servo (piece, tool
+ * path, feed plan of each pass), best and median of runs, 1 thread. */
+static int bench_stages(const sim_machine *m, int runs, dyn_err *err) {
+  enum { NST = 2 + SIM_MAX_SURF };
+  double *c = calloc((size_t)NST * runs, sizeof *c);
+  if (!c) return DYN_ENOMEM;
+  int rc = DYN_OK, npass = 0;
+  for (int i = 0; i < runs && !rc; i++) {
+    sim_piece pc;
+    sim_toolpath tp;
+    double c0 = cpu_s();
+    rc = sim_piece_build(m, SIM_PIECE_S, &pc, err);
+    double c1 = cpu_s();
+    c[0 * runs + i] = c1 - c0;
+    if (rc) break;
+    rc = sim_toolpath_build(m, &pc, &tp, err);
+    c[1 * runs + i] = cpu_s() - c1;
+    npass = rc ? 0 : tp.npass;
+    for (int p = 0; p < npass && !rc; p++) {
+      sim_traj cmd;
+      double c2 = cpu_s();
+      rc = sim_feed_plan(m, &tp.pass[p], m->proc.feed, m->ctl.ipo_cycle, &cmd, err);
+      c[(2 + p) * runs + i] = cpu_s() - c2;
+      sim_traj_free(&cmd);
+    }
+    if (npass) sim_toolpath_free(&tp);
+    sim_piece_free(&pc);
+  }
+  static const char *names[NST] = {"sim_piece_build", "sim_toolpath_build", "sim_feed_plan pass 1",
+                                   "sim_feed_plan pass 2"};
+  for (int s = 0; s < 2 + npass && !rc; s++) {
+    double *v = c + (size_t)s * runs;
+    qsort(v, (size_t)runs, sizeof *v, cmp_double);
+    printf("%-32s cpu best %8.2f ms  median %8.2f ms\n", names[s], v[0] * 1e3, median(v, runs) * 1e3);
+  }
+  free(c);
+  return rc;
+}
+
 /* Wall time (the figure), CPU time of all threads (robust against a loaded
  * machine for 1 thread), axis-steps per wall second, peak memory so far. */
 static void line(const char *what, int threads, double t, double cpu, long steps) {
@@ -259,7 +299,7 @@ static void line(const char *what, int threads, double t, double cpu, long steps
 }
 
 int main(int argc, char **argv) {
-  int runs = 11, cv = 1, servo_only = 0, sens_runs = 3;
+  int runs = 11, cv = 1, servo_only = 0, sens_runs = 3, stages_only = 0;
   const char *case_name = "default.yaml";
   for (int i = 1; i < argc; i++) {
     if (!strcmp(argv[i], "-n") && i + 1 < argc)
@@ -276,8 +316,10 @@ int main(int argc, char **argv) {
       substeps = 1;
     else if (!strcmp(argv[i], "-sens") && i + 1 < argc)
       sens_runs = atoi(argv[++i]);
+    else if (!strcmp(argv[i], "-stages"))
+      stages_only = 1;
     else {
-      fprintf(stderr, "usage: bench_sim [-n RUNS] [-c EMBEDDED_CASE] [-nocv] [-v] [-servo] [-substeps] [-sens RUNS]\n");
+      fprintf(stderr, "usage: bench_sim [-n RUNS] [-c EMBEDDED_CASE] [-nocv] [-v] [-servo] [-substeps] [-sens RUNS] [-stages]\n");
       return 2;
     }
   }
@@ -287,6 +329,10 @@ int main(int argc, char **argv) {
   dyn_err_clear(&err);
   int rc = sim_case_load_embedded(case_name, &m, &err);
   if (rc) return die("loading the case", rc, &err);
+  if (stages_only) {
+    rc = bench_stages(&m, runs, &err);
+    return rc ? die("stages", rc, &err) : 0;
+  }
   bench_cmds bc;
   rc = plan_commands(&m, &bc, &err);
   if (rc) return die("planning", rc, &err);

@@ -132,6 +132,18 @@ static void ders_basis(const sim_bspline *c, int k, double u, int nd, double der
   }
   for (int j = 0; j <= p; j++) ders[0][j] = ndu[j][p];
   if (nd > p) nd = p;
+  if (nd == 1) {
+    /* the general loop below for one derivative, unrolled (the same
+     * operations in the same order: the same bits, a third of the work) */
+    for (int r = 0; r <= p; r++) {
+      double dv = 0.0;
+      if (r >= 1) dv = 1.0 / ndu[p][r - 1] * ndu[r - 1][p - 1];
+      if (r <= p - 1) dv += -1.0 / ndu[p][r] * ndu[r][p - 1];
+      ders[1][r] = dv * p;
+    }
+    for (int j = 0; j <= p; j++) ders[2][j] = 0.0;
+    return;
+  }
   for (int r = 0; r <= p; r++) {
     int s1 = 0, s2 = 1;
     a[0][0] = 1.0;

@@ -26,9 +26,11 @@ static int check_args(const sim_machine *m, const sim_path *path, double feed, d
   return DYN_OK;
 }
 
-/* Axis positions of every smoothed sample, continuing the branch. */
+/* Axis positions of every smoothed sample, continuing the branch. A re-plan
+ * starts at the first sample whose u changed (ik_from): the ones before it
+ * have the same u and predecessors, hence bitwise the same positions. */
 static int samples_ik(feed_ws *w, dyn_err *err) {
-  for (int k = 0; k < w->n_out; k++) {
+  for (int k = w->ik_from; k < w->n_out; k++) {
     double *q = w->q_out + (size_t)k * SIM_NAXES;
     int rc = feed_point(w, w->u_out[k], k ? q - SIM_NAXES : NULL, q, NULL, NULL, err);
     if (rc) return rc;
@@ -66,26 +68,52 @@ static void mark(feed_ws *w, int k, int kind, double r) {
   }
 }
 
+/* The exact check of sample k, axis ax (values as backward differences
+ * over dt): counts and marks every limit exceeded. */
+static void check_sample(feed_ws *w, int k, int ax, violation *vi) {
+  const sim_axis *a = &w->m->axis[ax];
+  double dt = w->dt;
+  double q0 = qs(w, k, ax), q1 = qs(w, k - 1, ax), q2 = qs(w, k - 2, ax), q3 = qs(w, k - 3, ax);
+  double val[3] = {(q0 - q1) / dt, (q0 - 2 * q1 + q2) / (dt * dt), (q0 - 3 * q1 + 3 * q2 - q3) / (dt * dt * dt)};
+  double lim[3] = {a->vmax, a->amax, a->jmax};
+  for (int kind = 0; kind < 3; kind++) {
+    if (!(fabs(val[kind]) > lim[kind])) continue;
+    double ratio = fabs(val[kind]) / lim[kind];
+    vi->count++;
+    if (ratio > vi->ratio) *vi = (violation){vi->count, ratio, ax, kind, k, val[kind], lim[kind]};
+    mark(w, k, kind, 1.0 / ratio);
+  }
+}
+
 /* Checks the backward differences of every axis at every sample (and three
- * rest samples after the end); marks the nodes to slow down. */
+ * rest samples after the end); marks the nodes to slow down. Most samples
+ * are far inside the limits: a screen on the undivided differences against
+ * the limits times dt^p, less 1e-9 relative (far more than the rounding of
+ * either form), passes them; the rest get the exact check (check_sample),
+ * so the decisions and values are those of the exact test alone. */
 static void verify(feed_ws *w, violation *vi) {
   memset(vi, 0, sizeof *vi);
   for (int i = 0; i <= w->n; i++) w->scr1[i] = w->scr2[i] = 1.0;
-  double dt = w->dt;
-  for (int k = 1; k < w->n_out + 3; k++)
+  double dt = w->dt, sv[SIM_NAXES], sa[SIM_NAXES], sj[SIM_NAXES];
+  const double screen = 1 - 1e-9;
+  for (int ax = 0; ax < SIM_NAXES; ax++) {
+    const sim_axis *a = &w->m->axis[ax];
+    sv[ax] = screen * a->vmax * dt;
+    sa[ax] = screen * a->amax * dt * dt;
+    sj[ax] = screen * a->jmax * dt * dt * dt;
+  }
+  for (int k = 1; k < w->n_out + 3; k++) {
+    int interior = k >= 3 && k < w->n_out;
+    const double *q = w->q_out + (size_t)k * SIM_NAXES;
     for (int ax = 0; ax < SIM_NAXES; ax++) {
-      const sim_axis *a = &w->m->axis[ax];
-      double q0 = qs(w, k, ax), q1 = qs(w, k - 1, ax), q2 = qs(w, k - 2, ax), q3 = qs(w, k - 3, ax);
-      double val[3] = {(q0 - q1) / dt, (q0 - 2 * q1 + q2) / (dt * dt), (q0 - 3 * q1 + 3 * q2 - q3) / (dt * dt * dt)};
-      double lim[3] = {a->vmax, a->amax, a->jmax};
-      for (int kind = 0; kind < 3; kind++) {
-        if (!(fabs(val[kind]) > lim[kind])) continue;
-        double ratio = fabs(val[kind]) / lim[kind];
-        vi->count++;
-        if (ratio > vi->ratio) *vi = (violation){vi->count, ratio, ax, kind, k, val[kind], lim[kind]};
-        mark(w, k, kind, 1.0 / ratio);
+      if (interior) {
+        double q0 = q[ax], q1 = q[ax - SIM_NAXES], q2 = q[ax - 2 * SIM_NAXES], q3 = q[ax - 3 * SIM_NAXES];
+        if (fabs(q0 - q1) <= sv[ax] && fabs(q0 - 2 * q1 + q2) <= sa[ax] && fabs(q0 - 3 * q1 + 3 * q2 - q3) <= sj[ax])
+          continue;
       }
+      check_sample(w, k, ax, vi);
     }
+  }
 }
 
 static void apply_marks(feed_ws *w) {

@@ -59,11 +59,14 @@ typedef struct feed_ws {
   int r_erode;      /* reach in nodes */
 
   /* samples */
-  double *s_trap;   /* acceleration-limited profile u(k dt), k = 0..n_trap-1 */
+  double *s_trap;   /* acceleration-limited profile as offsets u(k dt) - u0, k = 0..n_trap-1, with
+                       mf - 1 rest samples (0) before and mf - 1 (u1 - u0) after: s_trap[mf - 1 + k] */
   int n_trap, cap_trap;
   double *u_out;    /* smoothed u, n_out samples */
   double *q_out;    /* n_out x SIM_NAXES */
   int n_out, cap_out;
+  int ik_from;      /* first sample whose u differs from the previous plan's (its IK is stale);
+                       the samples before it have the same u and the same branch, so their q stand */
 } feed_ws;
 
 /* sim/feed_table.c: tabulates the path (CL, IK, derivatives) and computes the

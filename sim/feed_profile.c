@@ -79,8 +79,9 @@ static int reserve(double **p, int *cap, size_t need, size_t width, dyn_err *err
 }
 
 /* Samples the node profile (constant acceleration on each interval) at
- * k dt until it is at rest at u1. */
-static void sample_trapezoid(feed_ws *w, int count) {
+ * k dt until it is at rest at u1, as offsets from u0 (the value
+ * (u0 + s) - u0 the smoothing needs), into d[0 .. count-1]. */
+static void sample_trapezoid(feed_ws *w, int count, double *d) {
   const double *v = w->v;
   double u0 = w->path->u0, t0 = 0;
   int i = 0;
@@ -91,35 +92,41 @@ static void sample_trapezoid(feed_ws *w, int count) {
       i++;
     }
     if (i >= w->n) {
-      w->s_trap[k] = w->path->u1;
+      d[k] = w->path->u1 - u0;
       continue;
     }
     double tau = t - t0, acc = (v[i + 1] * v[i + 1] - v[i] * v[i]) / (2 * w->h);
     double s = i * w->h + v[i] * tau + 0.5 * acc * tau * tau;
     s = fmin(fmax(s, i * w->h), (i + 1) * w->h);
-    w->s_trap[k] = u0 + s;
+    d[k] = (u0 + s) - u0;
   }
-  w->s_trap[count - 1] = w->path->u1;
+  d[count - 1] = w->path->u1 - u0;
 }
 
 /* Moving average of mf trapezoid samples (at rest before and after): keeps
  * rest at both ends and the end position, bounds the jerk by the
- * acceleration change over the window divided by its length. */
-static void smooth(feed_ws *w) {
+ * acceleration change over the window divided by its length. The rest
+ * samples are stored around the profile (s_trap), so the sum runs without
+ * branches, in the same order. Also finds the first sample that differs from
+ * the previous plan's u_out (ik_from): a re-plan keeps the axis positions
+ * of the samples before it. */
+static void smooth(feed_ws *w, int n_prev) {
   double u0 = w->path->u0, u1 = w->path->u1;
-  int mf = w->mf, nt = w->n_trap;
-  for (int k = 0; k < w->n_out; k++) {
+  int mf = w->mf, n_out = w->n_out, from = -1;
+  const double *d = w->s_trap + (mf - 1);
+  for (int k = 0; k < n_out; k++) {
     double sum = 0;
-    for (int l = 0; l < mf; l++) {
-      int j = k - l;
-      sum += (j < 0 ? u0 : (j >= nt ? u1 : w->s_trap[j])) - u0;
-    }
+    const double *dk = d + k;
+    for (int l = 0; l < mf; l++) sum += dk[-l];
     double u = u0 + sum / mf;
     if (k > 0 && u < w->u_out[k - 1]) u = w->u_out[k - 1];
-    w->u_out[k] = fmin(u, u1);
+    u = fmin(u, u1);
+    if (k == 0) u = u0;
+    if (k == n_out - 1) u = u1;
+    if (from < 0 && !(k < n_prev && u == w->u_out[k])) from = k;
+    w->u_out[k] = u;
   }
-  w->u_out[0] = u0;
-  w->u_out[w->n_out - 1] = u1;
+  w->ik_from = from < 0 ? n_out : from;
 }
 
 int feed_profile_sample(feed_ws *w, dyn_err *err) {
@@ -130,9 +137,10 @@ int feed_profile_sample(feed_ws *w, dyn_err *err) {
     return dyn_err_set(err, DYN_ERANGE,
                        "feed planning: the motion would last %.6g s, more than %d samples of %g ms", total,
                        FEED_SAMPLES_MAX, w->dt * 1e3);
+  int n_prev = w->n_out, pad = w->mf - 1;
   w->n_trap = (int)k + 1;
   w->n_out = w->n_trap + w->mf - 1;
-  int rc = reserve(&w->s_trap, &w->cap_trap, (size_t)w->n_trap, 1, err);
+  int rc = reserve(&w->s_trap, &w->cap_trap, (size_t)w->n_trap + 2 * (size_t)pad, 1, err);
   if (!rc && w->n_out > w->cap_out) {
     int cap_u = w->cap_out, cap_q = w->cap_out;
     rc = reserve(&w->u_out, &cap_u, (size_t)w->n_out, 1, err);
@@ -140,7 +148,10 @@ int feed_profile_sample(feed_ws *w, dyn_err *err) {
     if (!rc) w->cap_out = cap_u;
   }
   if (rc) return rc;
-  sample_trapezoid(w, w->n_trap);
-  smooth(w);
+  double *d = w->s_trap, rest1 = w->path->u1 - w->path->u0;
+  for (int i = 0; i < pad; i++) d[i] = 0.0;
+  sample_trapezoid(w, w->n_trap, d + pad);
+  for (int i = 0; i < pad; i++) d[pad + w->n_trap + i] = rest1;
+  smooth(w, n_prev);
   return DYN_OK;
 }

@@ -38,6 +38,7 @@ typedef struct ruling {
   sim_vec3 n[FIT_POINTS];  /* unit outward normals there */
   sim_vec3 c0;             /* bottom end */
   double radius;
+  double e0n[FIT_POINTS];  /* e[0].n_k of the fit's directions (locate), constant over its iterations */
 } ruling;
 
 /* Fitted parameters: the bottom axis point moves along e[0] (towards the
@@ -72,6 +73,7 @@ static int ruling_residuals(const ruling *r, sim_vec3 q0, sim_vec3 q1, const sim
   sim_vec3 dd[NPAR] = {sim_v3_scale(e[0], -1.0), e[0], e[1]};
   sim_vec3 da[NPAR];
   for (int j = 0; j < NPAR; j++) da[j] = sim_v3_scale(sim_v3_axpy(-sim_v3_dot(a, dd[j]), a, dd[j]), 1.0 / len);
+  double dq0a = sim_v3_dot(e[0], a);
   for (int k = 0; k < FIT_POINTS; k++) {
     sim_vec3 w = sim_v3_sub(r->s[k], q0);
     double wa = sim_v3_dot(w, a);
@@ -80,13 +82,11 @@ static int ruling_residuals(const ruling *r, sim_vec3 q0, sim_vec3 q1, const sim
     res[k] = sim_v3_dot(sim_v3_sub(c, r->s[k]), r->n[k]) - r->radius * root;
     if (!jac) continue;
     if (!(root > 0)) return -1;
-    /* res = (q0 - s).n + (w.a)(a.n) - R root: d res = dq0.n + d(w.a) an + (w.a + R an / root) d(a.n) */
+    /* res = (q0 - s).n + (w.a)(a.n) - R root: d res = dq0.n + d(w.a) an + (w.a + R an / root) d(a.n),
+     * dq0 = e0 for x[0] only */
     double g = wa + r->radius * an / root;
-    for (int j = 0; j < NPAR; j++) {
-      double dq0n = j == 0 ? sim_v3_dot(e[0], r->n[k]) : 0.0, dq0a = j == 0 ? sim_v3_dot(e[0], a) : 0.0;
-      double dwa = -dq0a + sim_v3_dot(w, da[j]);
-      jac[k][j] = dq0n + dwa * an + g * sim_v3_dot(da[j], r->n[k]);
-    }
+    jac[k][0] = r->e0n[k] + (-dq0a + sim_v3_dot(w, da[0])) * an + g * sim_v3_dot(da[0], r->n[k]);
+    for (int j = 1; j < NPAR; j++) jac[k][j] = sim_v3_dot(w, da[j]) * an + g * sim_v3_dot(da[j], r->n[k]);
   }
   return 0;
 }
@@ -127,10 +127,11 @@ static int fit_step(const ruling *r, const sim_vec3 p[2], const sim_vec3 e[2], d
   axis_points(p, e, x, &q0, &q1);
   if (ruling_residuals(r, q0, q1, e, res, jac)) return -1;
   double a[NPAR][NPAR] = {{0}}, g[NPAR] = {0}, dx[NPAR];
+  /* solve_spd reads the lower triangle only */
   for (int k = 0; k < FIT_POINTS; k++)
     for (int i = 0; i < NPAR; i++) {
       g[i] -= jac[k][i] * res[k];
-      for (int j = 0; j < NPAR; j++) a[i][j] += jac[k][i] * jac[k][j];
+      for (int j = 0; j <= i; j++) a[i][j] += jac[k][i] * jac[k][j];
     }
   /* the translation across the ruling moves every residual by 1: scale = K */
   for (int i = 0; i < NPAR; i++) a[i][i] += FIT_DAMPING * FIT_POINTS;
@@ -171,6 +172,7 @@ static int locate(const sim_surface *s, double radius, double u, sim_cl *cl, dou
   sim_vec3 e[2];
   e[0] = sim_v3_unit(sim_v3_axpy(-sim_v3_dot(nm, a0), a0, nm));
   e[1] = sim_v3_cross(a0, e[0]);
+  for (int k = 0; k < FIT_POINTS; k++) r.e0n[k] = sim_v3_dot(e[0], r.n[k]);
   double x[NPAR] = {0};
   for (int it = 0; it < FIT_ITERATIONS; it++)
     if (fit_step(&r, p, e, x)) return DYN_ESOLVER;
