@@ -40,6 +40,12 @@ static const char usage[] =
     "  --threads N       threads of the finite-difference Jacobian (default: all)\n"
     "  --max-iterations N  solver iterations (default 50); at the limit: exit 8, not converged\n";
 
+/* The last component of path (the picture's title must fit its width; the page names the full path). */
+static const char *base_name(const char *path) {
+  const char *s = strrchr(path, '/');
+  return s ? s + 1 : path;
+}
+
 /* ---- the output directory ------------------------------------------------------------- */
 
 static int io_fail(const char *path, const char *what, int e) {
@@ -148,7 +154,7 @@ static int pictures(const cli_pipe_args *a, report_state *st) {
   char title[1400];
   dyn_err err;
   dyn_err_clear(&err);
-  snprintf(title, sizeof title, "%s - measured %s - mean |error| %.2f um, max |error| %.2f um", st->m.name, a->meas,
+  snprintf(title, sizeof title, "measured %s - mean |error| %.2f um, max |error| %.2f um", base_name(a->meas),
            st->ev.mean_abs * 1e6, st->ev.max_abs * 1e6);
   if (plot_measured_png_mem(title, &st->pc, &st->ms, st->ev.max_abs, &st->contour, &err) ||
       plot_heatmap_png_mem(&st->t, &st->heatmap, &err))

@@ -1,8 +1,6 @@
 #!/usr/bin/env bash
 # Command-line contract of `dynacc identify` (issue 5): the JSON keys other
 # tools rely on, a simulated fault found, and exit codes with messages for
-# (Ceres against Ipopt on the real model: long_identify.c; Ipopt is slow here)
-
 # bad input. usage: cli_identify.sh PATH/TO/dynacc SOURCE_DIR
 set -u
 bin=$1
