@@ -8,6 +8,10 @@ packages=(
   libsundials-dev libceres-dev coinor-libipopt-dev
   libyaml-dev libcjson-dev libcsv-dev libcairo2-dev libcmocka-dev
   jq
+  # scripts/test: libFuzzer targets (clang with its OpenMP) and the valgrind stage
+  clang-14 libclang-rt-14-dev libomp-14-dev valgrind
+  # tests/cli_report.sh: the report page is loaded in headless Chromium
+  chromium
 )
 
 missing=()

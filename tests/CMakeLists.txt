@@ -8,10 +8,21 @@ if(NOT TARGET cmocka::cmocka)
   target_link_libraries(cmocka::cmocka INTERFACE ${CMOCKA_LIBRARIES})
   target_include_directories(cmocka::cmocka INTERFACE ${CMOCKA_INCLUDE_DIR})
 endif()
-# The sanitizer build suppresses the third-party caches listed in lsan.supp.
+# The sanitizer build suppresses the third-party caches listed in lsan.supp;
+# any ASan, LSan or UBSan report ends the program with a failure (the code is
+# built with -fno-sanitize-recover=undefined; halt_on_error says so at run
+# time). ASan and LSan reports also go to files BUILD/sanitizer/asan.PID, so
+# that one in a child whose exit status a script does not check is still seen
+# (scripts/test fails its asan stage on any such file; UBSan, which writes to
+# stderr only, it finds in the tests' output).
 set(DYNACC_TEST_ENV "CMOCKA_MESSAGE_OUTPUT=stdout")
 if(DYNACC_SANITIZE)
-  list(APPEND DYNACC_TEST_ENV "LSAN_OPTIONS=suppressions=${CMAKE_CURRENT_SOURCE_DIR}/lsan.supp:print_suppressions=0")
+  set(DYNACC_SAN_LOG ${CMAKE_BINARY_DIR}/sanitizer)
+  file(MAKE_DIRECTORY ${DYNACC_SAN_LOG})
+  list(APPEND DYNACC_TEST_ENV
+    "LSAN_OPTIONS=suppressions=${CMAKE_CURRENT_SOURCE_DIR}/lsan.supp:print_suppressions=0"
+    "UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1"
+    "ASAN_OPTIONS=detect_leaks=1:log_path=${DYNACC_SAN_LOG}/asan")
 endif()
 
 file(GLOB UNIT_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.c)
@@ -33,7 +44,12 @@ foreach(src IN LISTS UNIT_TESTS LONG_TESTS)
 endforeach()
 
 # Command-line tests: shell scripts tests/cli_*.sh run against the built program.
+# cli_install.sh installs this build and links an outside program against it:
+# only for ordinary builds (an instrumented library needs its sanitizer runtime).
 file(GLOB CLI_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli_*.sh)
+if(DYNACC_SANITIZE OR DYNACC_FUZZ)
+  list(FILTER CLI_TESTS EXCLUDE REGEX "/cli_install\\.sh$")
+endif()
 foreach(src IN LISTS CLI_TESTS)
   get_filename_component(name ${src} NAME_WE)
   add_test(NAME ${name} COMMAND bash ${src} $<TARGET_FILE:dynacc_cli> ${CMAKE_SOURCE_DIR})

@@ -1,0 +1,32 @@
+# `cmake --install`: the static library, its public headers, the CMake
+# package (dynaccConfig.cmake, version file, target dynacc::dynacc), the
+# pkg-config file dynacc.pc and the dynacc program (docs/install.md).
+include(CMakePackageConfigHelpers)
+
+set(DYNACC_CMAKE_DIR ${CMAKE_INSTALL_LIBDIR}/cmake/dynacc)
+
+install(TARGETS dynacc EXPORT dynaccTargets
+        ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
+install(TARGETS dynacc_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+# One folder per module, as the headers include each other ("sim/machine.h").
+foreach(dir dynacc sim ce eval ident)
+  install(DIRECTORY ${CMAKE_SOURCE_DIR}/include/${dir} DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}
+          FILES_MATCHING PATTERN "*.h")
+endforeach()
+
+install(EXPORT dynaccTargets NAMESPACE dynacc:: DESTINATION ${DYNACC_CMAKE_DIR})
+configure_package_config_file(${CMAKE_SOURCE_DIR}/cmake/dynaccConfig.cmake.in
+  ${CMAKE_BINARY_DIR}/dynaccConfig.cmake INSTALL_DESTINATION ${DYNACC_CMAKE_DIR})
+# 0.x: a minor version may change the API, so only the same minor matches.
+write_basic_package_version_file(${CMAKE_BINARY_DIR}/dynaccConfigVersion.cmake
+  VERSION ${PROJECT_VERSION} COMPATIBILITY SameMinorVersion)
+install(FILES ${CMAKE_BINARY_DIR}/dynaccConfig.cmake ${CMAKE_BINARY_DIR}/dynaccConfigVersion.cmake
+        DESTINATION ${DYNACC_CMAKE_DIR})
+
+# pkg-config: relocatable (prefix found from the .pc file's own place), so
+# that `cmake --install build --prefix DIR` gives a working file anywhere.
+file(RELATIVE_PATH DYNACC_PC_TO_PREFIX /p/${CMAKE_INSTALL_LIBDIR}/pkgconfig /p)
+string(REGEX REPLACE "/$" "" DYNACC_PC_TO_PREFIX "${DYNACC_PC_TO_PREFIX}")
+set(DYNACC_PC_OPENMP_FLAGS "${OpenMP_C_FLAGS}")
+configure_file(${CMAKE_SOURCE_DIR}/cmake/dynacc.pc.in ${CMAKE_BINARY_DIR}/dynacc.pc @ONLY)
+install(FILES ${CMAKE_BINARY_DIR}/dynacc.pc DESTINATION ${CMAKE_INSTALL_LIBDIR}/pkgconfig)

@@ -1,0 +1,6 @@
+base: default.yaml
+circle:
+  plane: yz
+  direction: cw
+s_piece:
+  points_per_surface: 42
