@@ -6,20 +6,7 @@
 # The sensitivity tables are computed once (26 simulations) into a cache of
 # this run's own, so that no stale or foreign cache can decide the result.
 set -u
-bin=$1; src=$2
-tmp=$(mktemp -d); trap 'rm -rf "$tmp"' EXIT
-export DYNACC_CACHE_DIR="$tmp/cache"
-fails=0; passes=0
-check() { # check NAME CONDITION...
-  local name=$1; shift
-  if "$@"; then passes=$((passes+1)); else echo "FAIL: $name"; fails=$((fails+1)); fi
-}
-jqok() { jq -e "$@" >/dev/null; }
-expect_exit() { # expect_exit CODE CMD...
-  local want=$1; shift
-  "$@" >"$tmp/out" 2>"$tmp/err"; local got=$?
-  [ "$got" -eq "$want" ] || { echo "  exit $got, expected $want: $*"; cat "$tmp/err"; return 1; }
-}
+source "$(dirname "$0")/support/cli_lib.sh"
 
 check "--help lists evaluate and ce" bash -c "'$bin' --help | grep -q evaluate && '$bin' --help | grep -qw ce"
 check "help evaluate" bash -c "'$bin' help evaluate | grep -q -- --allow-missing"
@@ -78,5 +65,4 @@ check "bad grade spec exits 3" expect_exit 3 "$bin" ce membership --grades 1,2,x
 check "bad spec message" grep -qF "crossover t3: 'x' is not a number" "$tmp/err"
 check "membership without values is usage error" expect_exit 2 "$bin" ce membership --grades 1,2,3,4
 
-echo "$passes passed, $fails failed"
-[ "$fails" -eq 0 ]
+finish

@@ -3,19 +3,7 @@
 # tools rely on, a simulated fault found, and exit codes with messages for
 # bad input. usage: cli_identify.sh PATH/TO/dynacc SOURCE_DIR
 set -u
-bin=$1
-tmp=$(mktemp -d); trap 'rm -rf "$tmp"' EXIT
-export DYNACC_CACHE_DIR="$tmp/cache"
-fails=0; passes=0
-check() { # check NAME CONDITION... (its output is not shown)
-  local name=$1; shift
-  if "$@" >/dev/null; then passes=$((passes+1)); else echo "FAIL: $name"; fails=$((fails+1)); fi
-}
-expect_exit() { # expect_exit CODE CMD...
-  local want=$1; shift
-  "$@" >"$tmp/out" 2>"$tmp/err"; local got=$?
-  [ "$got" -eq "$want" ] || { echo "  exit $got, expected $want: $*" >&2; cat "$tmp/err" >&2; return 1; }
-}
+source "$(dirname "$0")/support/cli_lib.sh"
 
 # a measurement of the default machine with X Kv 10 % low, 1 um noise
 check "simulate the fault" expect_exit 0 "$bin" simulate --set X.kv*=0.9 --noise-um 1 --out "$tmp/x.csv"
@@ -56,5 +44,4 @@ check "bad --threads" expect_exit 2 "$bin" identify "$tmp/x.csv" --threads 1.5
 check "missing option value" expect_exit 2 "$bin" identify "$tmp/x.csv" --params
 check "missing option value message" grep -q "option '--params' needs a value" "$tmp/err"
 
-echo "$passes passed, $fails failed"
-[ "$fails" -eq 0 ]
+finish

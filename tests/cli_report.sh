@@ -9,20 +9,7 @@
 # that the script runs in well under two minutes.
 # usage: cli_report.sh PATH/TO/dynacc SOURCE_DIR
 set -u
-bin=$1
-tmp=$(mktemp -d); trap 'rm -rf "$tmp"' EXIT
-export DYNACC_CACHE_DIR="$tmp/cache"
-fails=0; passes=0
-check() { # check NAME CONDITION...
-  local name=$1; shift
-  if "$@"; then passes=$((passes+1)); else echo "FAIL: $name"; fails=$((fails+1)); fi
-}
-jqok() { jq -e "$@" >/dev/null; }
-expect_exit() { # expect_exit CODE CMD...
-  local want=$1; shift
-  "$@" >"$tmp/out" 2>"$tmp/err"; local got=$?
-  [ "$got" -eq "$want" ] || { echo "  exit $got, expected $want: $*"; cat "$tmp/err"; return 1; }
-}
+source "$(dirname "$0")/support/cli_lib.sh"
 nothing_left() { # nothing_left DIR: neither DIR nor a temporary directory beside it
   local d=$1 base; base=$(basename "$1")
   [ ! -e "$d" ] && ! ls -a "$(dirname "$d")" | grep -q "^\.$base\.tmp" || { echo "  left behind: $d"; return 1; }
@@ -126,5 +113,4 @@ check "report.html replaced" grep -q '<section id="prediction">' "$tmp/exist/rep
 check "other files kept" grep -qx keep "$tmp/exist/keep.txt"
 check "no temporary file left in it" test "$(ls -A "$tmp/exist" | sort | tr '\n' ' ')" = "keep.txt report.html "
 
-echo "$passes passed, $fails failed"
-[ "$fails" -eq 0 ]
+finish

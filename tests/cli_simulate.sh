@@ -3,18 +3,7 @@
 # exit codes, messages, and that a failed run leaves no partial file.
 # usage: cli_simulate.sh PATH/TO/dynacc SOURCE_DIR
 set -u
-bin=$1; src=$2
-tmp=$(mktemp -d); trap 'rm -rf "$tmp"' EXIT
-fails=0; passes=0
-check() { # check NAME CONDITION...
-  local name=$1; shift
-  if "$@"; then passes=$((passes+1)); else echo "FAIL: $name"; fails=$((fails+1)); fi
-}
-expect_exit() { # expect_exit CODE CMD...
-  local want=$1; shift
-  "$@" >"$tmp/out" 2>"$tmp/err"; local got=$?
-  [ "$got" -eq "$want" ] || { echo "  exit $got, expected $want: $*"; cat "$tmp/err"; return 1; }
-}
+source "$(dirname "$0")/support/cli_lib.sh"
 
 check "--version" expect_exit 0 "$bin" --version
 check "--help lists simulate" bash -c "'$bin' --help | grep -q simulate"
@@ -58,5 +47,4 @@ check "failed run exits non-zero" expect_exit 3 "$bin" simulate --feed 0 --out "
 check "no partial output" bash -c "! ls '$tmp'/none.csv* >/dev/null 2>&1"
 check "bad feed message names option, field and range" grep -qF -- "--feed 0: process.feed_mm_min: 0 is out of range (allowed 1 .. 60000 mm/min)" "$tmp/err"
 
-echo "$passes passed, $fails failed"
-[ "$fails" -eq 0 ]
+finish

@@ -7,20 +7,7 @@
 # runs in about half a minute.
 # usage: cli_tune.sh PATH/TO/dynacc SOURCE_DIR
 set -u
-bin=$1; src=$2
-tmp=$(mktemp -d); trap 'rm -rf "$tmp"' EXIT
-export DYNACC_CACHE_DIR="$tmp/cache"
-fails=0; passes=0
-check() { # check NAME CONDITION...
-  local name=$1; shift
-  if "$@"; then passes=$((passes+1)); else echo "FAIL: $name"; fails=$((fails+1)); fi
-}
-jqok() { jq -e "$@" >/dev/null; }
-expect_exit() { # expect_exit CODE CMD...
-  local want=$1; shift
-  "$@" >"$tmp/out" 2>"$tmp/err"; local got=$?
-  [ "$got" -eq "$want" ] || { echo "  exit $got, expected $want: $*"; cat "$tmp/err"; return 1; }
-}
+source "$(dirname "$0")/support/cli_lib.sh"
 fast="--params X.kv,Y.kv,A.backlash --no-nuisance --no-ce-start"
 
 check "--help lists tune" bash -c "'$bin' --help | grep -qw tune"
@@ -73,5 +60,4 @@ check "text output has the prediction" grep -q "predicted contour error" "$tmp/o
 check "new Kv near the design 2.5" bash -c "grep -E '^\\\$MA_POSCTRL_GAIN\\[0,[XY]1\\]' '$tmp/b.lst' |
   sed 's/.*=\\([0-9.]*\\) .*/\\1/' | awk '{ if (\$1 < 2.45 || \$1 > 2.55) bad=1 } END { exit bad }'"
 
-echo "$passes passed, $fails failed"
-[ "$fails" -eq 0 ]
+finish
