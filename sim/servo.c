@@ -19,6 +19,7 @@ void sim_servo_opts_default(sim_servo_opts *o) {
   o->axis_mask = (1u << SIM_NAXES) - 1;
   o->event_tol = SIM_SERVO_EVENT_TOL_DEFAULT;
   o->cv_rtol = SIM_SERVO_CV_RTOL_DEFAULT;
+  o->cv_max_steps = SIM_SERVO_CV_MAX_STEPS_DEFAULT;
   o->cv_atol = SIM_SERVO_CV_ATOL_DEFAULT;
   o->diverge_factor = SIM_SERVO_DIVERGE_FACTOR_DEFAULT;
   o->diverge_abs_lin = SIM_SERVO_DIVERGE_ABS_LIN_DEFAULT;
@@ -171,7 +172,7 @@ static int run_axis(axis_job *j) {
   if (!rc) {
     srv_equilibrium(&p, s[0], dir0, a->backlash_comp, x, region);
     if (j->o->integrator == SIM_SERVO_CVODES)
-      rc = srv_cv_create(&cv, &p, x, 0.0, j->o->cv_rtol, j->o->cv_atol, &j->err);
+      rc = srv_cv_create(&cv, &p, x, 0.0, j->o->cv_rtol, j->o->cv_atol, j->o->cv_max_steps, &j->err);
   }
   int use_cy = !rc && !cv && !j->o->substeps_only;
   if (use_cy) rc = srv_cycle_init(&cy, &p, &c, &j->err);
@@ -194,6 +195,8 @@ static int check_inputs(const sim_machine *m, const sim_traj *cmd, const sim_ser
     return dyn_err_set(err, DYN_EINVAL, "servo: controller cycles must be positive");
   if (o->integrator != SIM_SERVO_FAST && o->integrator != SIM_SERVO_CVODES)
     return dyn_err_set(err, DYN_EINVAL, "servo: unknown integrator %d", o->integrator);
+  if (o->cv_max_steps < 1)
+    return dyn_err_set(err, DYN_EINVAL, "servo: cv_max_steps %ld must be at least 1", o->cv_max_steps);
   if (!(o->event_tol > 0) || !(o->cv_rtol > 0) || !(o->cv_atol > 0) || !(o->diverge_factor > 0) ||
       !(o->osc_window > 0) || o->osc_reversals < 2 || o->osc_reversals > SRV_OSC_MAX)
     return dyn_err_set(err, DYN_EINVAL,

@@ -14,7 +14,6 @@
 
 #include "servo_impl.h"
 
-#define CV_MAX_STEPS 200000
 
 struct srv_cv {
   SUNContext ctx;
@@ -90,7 +89,7 @@ static void set_atol(srv_cv *cv, double atol) {
   a[p->n - 1] = atol * 1e3;
 }
 
-static int setup(srv_cv *cv, const double *x0, double t0, double rtol, double atol) {
+static int setup(srv_cv *cv, const double *x0, double t0, double rtol, double atol, long max_steps) {
   int n = cv->p->n;
   if (SUNContext_Create(NULL, &cv->ctx)) return -1;
   cv->y = N_VNew_Serial(n, cv->ctx);
@@ -105,14 +104,14 @@ static int setup(srv_cv *cv, const double *x0, double t0, double rtol, double at
   if (CVodeInit(cv->mem, rhs, t0, cv->y) || CVodeSVtolerances(cv->mem, rtol, cv->atol) ||
       CVodeSetUserData(cv->mem, cv) || CVodeSetErrHandlerFn(cv->mem, on_error, cv) ||
       CVodeSetLinearSolver(cv->mem, cv->LS, cv->J) || CVodeSetJacFn(cv->mem, jac) ||
-      CVodeSetMaxNumSteps(cv->mem, CV_MAX_STEPS))
+      CVodeSetMaxNumSteps(cv->mem, max_steps))
     return -1;
   if (cv->nroot > 0 && (CVodeRootInit(cv->mem, cv->nroot, roots) || CVodeSetNoInactiveRootWarn(cv->mem)))
     return -1;
   return 0;
 }
 
-int srv_cv_create(srv_cv **out, srv_plant *p, const double *x0, double t0, double rtol, double atol,
+int srv_cv_create(srv_cv **out, srv_plant *p, const double *x0, double t0, double rtol, double atol, long max_steps,
                   dyn_err *err) {
   srv_cv *cv = calloc(1, sizeof *cv);
   *out = NULL;
@@ -125,7 +124,7 @@ int srv_cv_create(srv_cv **out, srv_plant *p, const double *x0, double t0, doubl
         cv->root_elem[cv->nroot] = e;
         cv->root_hi[cv->nroot++] = hi;
       }
-  if (setup(cv, x0, t0, rtol, atol)) {
+  if (setup(cv, x0, t0, rtol, atol, max_steps)) {
     int rc = dyn_err_set(err, DYN_ESOLVER, "servo: CVODES set-up failed%s%s", cv->msg[0] ? ": " : "", cv->msg);
     srv_cv_free(&cv);
     return rc;
@@ -155,7 +154,7 @@ static void switch_modes(srv_cv *cv, long *nswitch) {
 static const char *cv_hint(int flag) {
   switch (flag) {
   case CV_TOO_MUCH_WORK:
-    return "more internal steps than allowed in one speed-control step: raise CV_MAX_STEPS (sim/servo_cvodes.c) or "
+    return "more internal steps than allowed in one speed-control step: raise cv_max_steps (sim_servo_opts) or "
            "loosen cv_rtol / cv_atol; check the axis for a very stiff or undamped mode (stiffness vs damping)";
   case CV_TOO_MUCH_ACC:
     return "the tolerances are tighter than double precision allows: raise cv_rtol / cv_atol";

@@ -118,7 +118,8 @@ int srv_fast_step(srv_plant *p, double *x, int *region, double u, double h, doub
 
 /* CVODES integrator of the same plant. */
 typedef struct srv_cv srv_cv;
-int srv_cv_create(srv_cv **cv, srv_plant *p, const double *x0, double t0, double rtol, double atol, dyn_err *err);
+int srv_cv_create(srv_cv **cv, srv_plant *p, const double *x0, double t0, double rtol, double atol, long max_steps,
+                  dyn_err *err);
 int srv_cv_step(srv_cv *cv, double *x, int *region, double u, double h, long *nswitch, dyn_err *err);
 void srv_cv_free(srv_cv **cv);
 

@@ -255,6 +255,34 @@ static void test_fast_matches_cvodes_linear(void **state) {
   fast_vs_cvodes(&m, SIM_A, 1, 5 * DEG, 0.1, 1e-9, 1e-12, "A ramp, linear, fast vs CVODES");
 }
 
+/* CVODES that may not take the internal steps it needs reports it: the flag's
+ * name, the axis and a hint, as DYN_ENOCONV, and no trajectory. One internal
+ * step per speed-control step cannot reach 1e-12 on a step response. */
+static void test_cvodes_too_much_work(void **state) {
+  (void)state;
+  sim_machine m;
+  machine(&m);
+  sim_traj cmd = command(SIM_Y, 0, 0.1e-3, 0.05), act;
+  memset(&act, 0, sizeof act);
+  sim_servo_opts o;
+  dyn_err err;
+  sim_servo_opts_default(&o);
+  o.axis_mask = 1u << SIM_Y;
+  o.integrator = SIM_SERVO_CVODES;
+  o.cv_rtol = 1e-12;
+  o.cv_max_steps = 1;
+  assert_int_equal(sim_servo_follow(&m, &cmd, &o, NULL, &act, &err), DYN_ENOCONV);
+  fprintf(stderr, "too much work: %s\n", err.msg);
+  assert_non_null(strstr(err.msg, "CV_TOO_MUCH_WORK"));
+  assert_non_null(strstr(err.msg, "axis Y"));
+  assert_non_null(strstr(err.msg, "raise cv_max_steps"));
+  o.cv_max_steps = 0;
+  assert_int_equal(sim_servo_follow(&m, &cmd, &o, NULL, &act, &err), DYN_EINVAL);
+  assert_non_null(strstr(err.msg, "cv_max_steps"));
+  sim_traj_free(&cmd);
+  sim_traj_free(&act);
+}
+
 static void test_fast_matches_cvodes_nonlinear(void **state) {
   (void)state;
   sim_machine m;
@@ -479,6 +507,7 @@ int main(void) {
       cmocka_unit_test(test_linear_cascade_exact),
       cmocka_unit_test(test_fast_matches_cvodes_linear),
       cmocka_unit_test(test_fast_matches_cvodes_nonlinear),
+      cmocka_unit_test(test_cvodes_too_much_work),
       cmocka_unit_test(test_combined_matches_substeps),
       cmocka_unit_test(test_cycle_bound_conservative),
       cmocka_unit_test(test_deterministic_over_threads),

@@ -46,6 +46,8 @@ typedef struct sim_servo_opts {
   double cv_rtol;         /* CVODES relative tolerance (default 1e-11) */
   double cv_atol;         /* CVODES absolute tolerance of a load position, m or rad (default 1e-14);
                            * the other states get it scaled by their natural units */
+  long cv_max_steps;      /* CVODES internal steps allowed per speed-control step (default 200000);
+                           * more: DYN_ENOCONV "CV_TOO_MUCH_WORK" naming the axis, with a hint */
   double diverge_factor;  /* divergence bound: factor * (max setpoint speed / kv + backlash) ... (default 20) */
   double diverge_abs_lin; /* ... + this, m (default 5e-3) on linear axes */
   double diverge_abs_rot; /* ... + this, rad (default 0.05) on rotary axes */
@@ -58,6 +60,7 @@ typedef struct sim_servo_opts {
 #define SIM_SERVO_EVENT_TOL_DEFAULT 1e-12
 #define SIM_SERVO_CV_RTOL_DEFAULT 1e-11
 #define SIM_SERVO_CV_ATOL_DEFAULT 1e-14
+#define SIM_SERVO_CV_MAX_STEPS_DEFAULT 200000L
 #define SIM_SERVO_DIVERGE_FACTOR_DEFAULT 20.0
 #define SIM_SERVO_DIVERGE_ABS_LIN_DEFAULT 5e-3
 #define SIM_SERVO_DIVERGE_ABS_ROT_DEFAULT 0.05
