@@ -194,7 +194,7 @@ int cmd_report(int argc, char **argv) {
   int rc = cli_pipe_parse("report", usage, CLI_PIPE_EVAL | CLI_PIPE_IDENT | CLI_PIPE_TUNE | CLI_PIPE_OUT, argc, argv,
                           &a);
   if (rc) return rc < 0 ? 0 : rc;
-  if (!a.out) return cli_usage_error("report", "missing --out DIR (the directory of the report)");
+  if (!a.out || !*a.out) return cli_usage_error("report", "missing --out DIR (the directory of the report)");
   if ((rc = check_out(a.out))) return rc;
   tune_axis_map map;
   tune_md *md = NULL;

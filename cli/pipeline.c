@@ -96,6 +96,7 @@ int cli_pipe_parse(const char *cmd, const char *usage, unsigned groups, int argc
       return -1;
     }
     if (o == ':') return cli_usage_error(cmd, "option '%s' needs a value", argv[optind - 1]);
+    if (o < O_SET && optopt > 0 && optopt < O_SET) return cli_usage_error(cmd, "unknown option '-%c'", optopt);
     if (o < O_SET) return cli_usage_error(cmd, "unknown option '%s'", argv[optind - 1]);
     rc = parse_option(cmd, o, a);
   }
@@ -235,6 +236,8 @@ int cli_pipe_tune(const cli_pipe_args *a, const char *label, const sim_machine *
 
 void cli_pipe_listing_title(const sim_machine *m, const cli_pipe_args *a, char *buf, size_t n) {
   snprintf(buf, n, "%s, measured %s", m->name, a->meas);
+  for (char *p = buf; *p; p++) /* one comment line: a newline would start a live MD line */
+    if ((unsigned char)*p < 0x20 || *p == 0x7f) *p = ' ';
 }
 
 /* ---- texts ---------------------------------------------------------------------- */

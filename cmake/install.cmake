@@ -25,7 +25,10 @@ install(FILES ${CMAKE_BINARY_DIR}/dynaccConfig.cmake ${CMAKE_BINARY_DIR}/dynaccC
 
 # pkg-config: relocatable (prefix found from the .pc file's own place), so
 # that `cmake --install build --prefix DIR` gives a working file anywhere.
-file(RELATIVE_PATH DYNACC_PC_TO_PREFIX /p/${CMAKE_INSTALL_LIBDIR}/pkgconfig /p)
+# The FULL_ forms also handle an absolute CMAKE_INSTALL_LIBDIR (e.g. /usr/lib64).
+file(RELATIVE_PATH DYNACC_PC_TO_PREFIX ${CMAKE_INSTALL_FULL_LIBDIR}/pkgconfig ${CMAKE_INSTALL_PREFIX})
+file(RELATIVE_PATH DYNACC_PC_LIBDIR_REL ${CMAKE_INSTALL_PREFIX} ${CMAKE_INSTALL_FULL_LIBDIR})
+file(RELATIVE_PATH DYNACC_PC_INCDIR_REL ${CMAKE_INSTALL_PREFIX} ${CMAKE_INSTALL_FULL_INCLUDEDIR})
 string(REGEX REPLACE "/$" "" DYNACC_PC_TO_PREFIX "${DYNACC_PC_TO_PREFIX}")
 set(DYNACC_PC_OPENMP_FLAGS "${OpenMP_C_FLAGS}")
 configure_file(${CMAKE_SOURCE_DIR}/cmake/dynacc.pc.in ${CMAKE_BINARY_DIR}/dynacc.pc @ONLY)

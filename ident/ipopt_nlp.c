@@ -56,7 +56,7 @@ const char *ident_nlp_hint(int status) {
       return "no point satisfies the constraints near the start: check the constraint sides and bounds, or start "
              "from a feasible point";
     case IDENT_NLP_MAX_ITERATIONS:
-      return "x is the last iterate; raise the iteration limit, supply a Hessian, or start closer to the solution";
+      return "the estimate is the last iterate; raise the iteration limit or start closer to the solution";
     case IDENT_NLP_STEP_FAILURE:
       return "the line search or restoration phase failed, often from inexact derivatives or a nonsmooth "
              "objective: check the gradient (finite-difference step), or loosen tol";

@@ -42,7 +42,11 @@ export ASAN_OPTIONS=${ASAN_OPTIONS:-detect_leaks=1:abort_on_error=0}
 export UBSAN_OPTIONS=${UBSAN_OPTIONS:-halt_on_error=1:print_stacktrace=1}
 
 if [ ${#replay[@]} -gt 0 ]; then
-  for t in "${targets[@]}"; do "$build/fuzz/fuzz_$t" "${replay[@]}"; done
+  # in the same empty working directory as the fuzzing runs (a relative base: resolves alike)
+  for t in "${targets[@]}"; do
+    mkdir -p "$build/fuzz-work/$t/cwd"
+    (cd "$build/fuzz-work/$t/cwd" && "$root/$build/fuzz/fuzz_$t" "${replay[@]}")
+  done
   exit 0
 fi
 

@@ -316,6 +316,10 @@ static int apply_name(load_ctx *c, case_doc *d, const yaml_node_t *v) {
   if (v->data.scalar.length >= sizeof c->m.name)
     return fail_at(c->err, DYN_EINVAL, d, v, NAME_KEY, "%zu characters is too long (allowed at most %zu)",
                    v->data.scalar.length, sizeof c->m.name - 1);
+  for (size_t i = 0; i < v->data.scalar.length; i++)
+    if ((unsigned char)scalar_text(v)[i] < 0x20 || scalar_text(v)[i] == 0x7f)
+      return fail_at(c->err, DYN_EINVAL, d, v, NAME_KEY,
+                     "a control character (byte %zu) in the name (allowed: one line of printable text)", i + 1);
   memcpy(c->m.name, scalar_text(v), v->data.scalar.length + 1);
   c->name_seen = 1;
   return DYN_OK;

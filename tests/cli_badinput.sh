@@ -106,6 +106,9 @@ row "bad enum name"            3 "enum\.yaml:4: axes\.B\.position_encoder: 'scal
 row "linear parameter on A"    3 'rotary_only\.yaml:4: axes\.A\.screw_lead_mm: not a parameter of a rotary axis' "" "$bin" case "$D/rotary_only.yaml"
 row "fraction for a count"     3 "frac\.yaml:3: cone\.points: '72\.5' is not a whole number \(allowed 8 \.\. 100000\)" "" "$bin" case "$D/frac.yaml"
 row "name too long"            3 'longname\.yaml:1: name: 200 characters is too long \(allowed at most 127\)' "" "$bin" case "$D/longname.yaml"
+# a newline in the name would end the comment line of a tune listing and start a live MD line
+printf 'name: "M1\\n$MA_POSCTRL_GAIN[0,AX1]=99"\nbase: default.yaml\n' > "$D/ctlname.yaml"
+row "control character in name" 3 'ctlname\.yaml:1: name: a control character \(byte 3\) in the name' "" "$bin" case "$D/ctlname.yaml"
 row "required name missing"    3 'noname\.yaml: name: missing \(required' "" "$bin" case "$D/noname.yaml"
 
 # non-numeric, NaN/Inf, zero and negative physical values in a case file

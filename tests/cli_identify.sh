@@ -43,5 +43,7 @@ check "bad --max-iterations" expect_exit 2 "$bin" identify "$tmp/x.csv" --max-it
 check "bad --threads" expect_exit 2 "$bin" identify "$tmp/x.csv" --threads 1.5
 check "missing option value" expect_exit 2 "$bin" identify "$tmp/x.csv" --params
 check "missing option value message" grep -q "option '--params' needs a value" "$tmp/err"
+check "unknown short option named" expect_exit 2 "$bin" identify -xy "$tmp/x.csv"
+check "unknown short option message" grep -q "unknown option '-x'" "$tmp/err"
 
 finish

@@ -105,6 +105,8 @@ check "message names the file" grep -qF "afile: cannot write the report" "$tmp/e
 check "--out with a missing parent exits 4" expect_exit 4 "$bin" report "$tmp/m.csv" $fast --out "$tmp/no/such/r4"
 check "message names the path" grep -qF "no/such/r4" "$tmp/err"
 check "no parent created" test ! -e "$tmp/no"
+check "--out empty is usage" expect_exit 2 "$bin" report "$tmp/m.csv" $fast --out ""
+check "--out empty message" grep -q "missing --out DIR" "$tmp/err"
 
 # an existing directory keeps its other files; report.html is replaced atomically
 mkdir "$tmp/exist"; echo keep > "$tmp/exist/keep.txt"; echo old > "$tmp/exist/report.html"
