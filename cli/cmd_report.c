@@ -85,6 +85,25 @@ static int check_out(const char *dir) {
 
 /* A new DIR: the page goes into a temporary directory beside it, which is
  * renamed to DIR when the page is complete; on failure both are removed. */
+/* The page into the temporary directory tmp_page (the directory is renamed
+ * into place as a whole, so a plain file will do); errors name shown, the
+ * path the user asked for, not the temporary one that is then removed. */
+static int write_page(const char *tmp_page, const char *shown, const report_inputs *in) {
+  FILE *f = fopen(tmp_page, "w");
+  if (!f) return io_fail(shown, "cannot write the report", errno);
+  dyn_err err;
+  dyn_err_clear(&err);
+  int rc = report_write_html(f, in, &err);
+  int e = ferror(f) ? EIO : 0;
+  if (fclose(f) && !e) e = errno;
+  if (rc) {
+    if (!err.msg[0]) dyn_err_set(&err, DYN_EIO, "write error");
+    dyn_err_prefix(&err, "%s", shown);
+    return cli_fail(&err);
+  }
+  return e ? io_fail(shown, "cannot write the report", e) : 0;
+}
+
 static int write_new_dir(const char *clean, const char *parent, const report_inputs *in) {
   char tmp[2 * 4096 + 16], page[2 * 4096 + 32];
   const char *base = strrchr(clean, '/') ? strrchr(clean, '/') + 1 : clean;
@@ -94,7 +113,9 @@ static int write_new_dir(const char *clean, const char *parent, const report_inp
   umask(mask);
   snprintf(page, sizeof page, "%s/report.html", tmp);
   int rc = chmod(tmp, 0777 & ~mask) ? io_fail(clean, "cannot create the directory", errno) : 0;
-  if (!rc) rc = cli_write_file(page, report_write_html, in);
+  char shown[4096 + 16];
+  snprintf(shown, sizeof shown, "%s/report.html", clean);
+  if (!rc) rc = write_page(page, shown, in);
   if (!rc && rename(tmp, clean)) rc = io_fail(clean, "cannot create the directory", errno);
   if (rc) {
     unlink(page);

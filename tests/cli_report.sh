@@ -107,6 +107,11 @@ check "message names the path" grep -qF "no/such/r4" "$tmp/err"
 check "no parent created" test ! -e "$tmp/no"
 check "--out empty is usage" expect_exit 2 "$bin" report "$tmp/m.csv" $fast --out ""
 check "--out empty message" grep -q "missing --out DIR" "$tmp/err"
+# a write that fails half-way (file size limit: EFBIG instead of SIGXFSZ) names DIR's page, leaves nothing
+full() { (trap '' XFSZ; ulimit -f 50; exec "$@"); }
+check "failed write exits 4" expect_exit 4 full "$bin" report "$tmp/m.csv" $fast --out "$tmp/r9"
+check "failed write names the page" grep -qF "$tmp/r9/report.html" "$tmp/err"
+check "failed write leaves nothing" nothing_left "$tmp/r9"
 
 # an existing directory keeps its other files; report.html is replaced atomically
 mkdir "$tmp/exist"; echo keep > "$tmp/exist/keep.txt"; echo old > "$tmp/exist/report.html"
