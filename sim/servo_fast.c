@@ -208,15 +208,17 @@ static double guard(span *s, int e, int side, double thr, double t) {
   return side * (srv_elem_value(s->p, e, x) - thr);
 }
 
-/* Illinois false position on [a, b] with g(a) <= 0 < g(b); returns the right
- * end of the final bracket (a time at which the crossing has happened). */
-static double locate(span *s, int e, int side, double thr, double a, double b, double tol) {
-  double ga = guard(s, e, side, thr, a), gb = guard(s, e, side, thr, b);
+/* Illinois false position for g on [a, b] with ga = g(a) <= 0 < gb = g(b);
+ * returns the right end of the final bracket (a time at which the crossing
+ * has happened). Every 4th step bisects, so a flat side cannot stall it. */
+typedef double (*bracket_fn)(const void *ctx, double t);
+
+static double illinois(bracket_fn g_at, const void *ctx, double a, double b, double ga, double gb, double tol) {
   int kept = 0;
   for (int it = 0; it < 200 && b - a > tol; it++) {
     double t = (it % 4 == 3) ? 0.5 * (a + b) : a - ga * (b - a) / (gb - ga);
     if (!(t > a && t < b)) t = 0.5 * (a + b);
-    double g = guard(s, e, side, thr, t);
+    double g = g_at(ctx, t);
     if (g > 0) {
       b = t;
       gb = g;
@@ -230,6 +232,24 @@ static double locate(span *s, int e, int side, double thr, double a, double b, d
     }
   }
   return b;
+}
+
+typedef struct guard_ctx {
+  span *s;
+  int e, side;
+  double thr;
+} guard_ctx;
+
+static double guard_at(const void *ctx, double t) {
+  const guard_ctx *c = ctx;
+  return guard(c->s, c->e, c->side, c->thr, t);
+}
+
+/* The crossing of element e's guard in [a, b] (g(a) <= 0 < g(b)). */
+static double locate(span *s, int e, int side, double thr, double a, double b, double tol) {
+  guard_ctx c = {s, e, side, thr};
+  double ga = guard(s, e, side, thr, a), gb = guard(s, e, side, thr, b); /* in this order: state_at caches */
+  return illinois(guard_at, &c, a, b, ga, gb, tol);
 }
 
 /* The first scan interval [*ta, *tb] of [0, left] at whose end some element
@@ -290,32 +310,25 @@ static int taylor(const srv_plant *p, const double *M, const double *xa, double 
   return 0;
 }
 
-/* Illinois false position for g(s) = side (sum c[k] s^k - thr) on [0, 1],
- * g(0) <= 0; returns the right end of the final bracket. */
+typedef struct poly_ctx {
+  const double *c;
+  int K, side;
+  double thr;
+} poly_ctx;
+
+static double poly_at(const void *ctx, double t) {
+  const poly_ctx *p = ctx;
+  double g = 0;
+  for (int k = p->K - 1; k >= 0; k--) g = g * t + p->c[k];
+  return p->side * (g - p->thr);
+}
+
+/* The crossing of g(s) = side (sum c[k] s^k - thr) in [0, 1], g(0) <= 0. */
 static double locate_poly(const double *c, int K, int side, double thr, double tol) {
-  double a = 0, b = 1, ga = side * (c[0] - thr), gb = 0;
+  double gb = 0;
   for (int k = K - 1; k >= 0; k--) gb = gb + c[k];
-  gb = side * (gb - thr);
-  int kept = 0;
-  for (int it = 0; it < 200 && b - a > tol; it++) {
-    double t = (it % 4 == 3) ? 0.5 * (a + b) : a - ga * (b - a) / (gb - ga);
-    if (!(t > a && t < b)) t = 0.5 * (a + b);
-    double g = 0;
-    for (int k = K - 1; k >= 0; k--) g = g * t + c[k];
-    g = side * (g - thr);
-    if (g > 0) {
-      b = t;
-      gb = g;
-      if (kept == -1) ga *= 0.5;
-      kept = -1;
-    } else {
-      a = t;
-      ga = g;
-      if (kept == 1) gb *= 0.5;
-      kept = 1;
-    }
-  }
-  return b;
+  poly_ctx p = {c, K, side, thr};
+  return illinois(poly_at, &p, 0, 1, side * (c[0] - thr), side * (gb - thr), tol);
 }
 
 /* Earliest crossing inside [ta, tb]: element, side, time. The crossing of
