@@ -84,13 +84,7 @@ static sim_piece pc;
 
 static int setup(void **state) {
   (void)state;
-  sim_machine m;
-  dyn_err err = {0};
-  if (sim_case_load(NULL, &m, &err) || sim_piece_build(&m, SIM_PIECE_S, &pc, &err)) {
-    fprintf(stderr, "setup: %s\n", err.msg);
-    return -1;
-  }
-  return 0;
+  return tu_default_s_piece(&pc);
 }
 
 static int teardown(void **state) {

@@ -358,15 +358,21 @@ static void combined_vs_substeps(const sim_machine *m, const char *what) {
   sim_traj_free(&a2);
 }
 
+/* The test machine with Coulomb friction on motor and load and backlash on
+ * every axis: the nonlinear modes are reached. */
+static void nonlinear_machine(sim_machine *m) {
+  machine(m);
+  for (int i = 0; i < SIM_NAXES; i++) {
+    m->axis[i].motor_friction = 0.1;
+    m->axis[i].load_friction = sim_axis_is_rotary(i) ? 20 : 100;
+    m->axis[i].backlash = sim_axis_is_rotary(i) ? 0.003 * DEG : 5e-6;
+  }
+}
+
 static void test_combined_matches_substeps(void **state) {
   (void)state;
   sim_machine m;
-  machine(&m);
-  for (int i = 0; i < SIM_NAXES; i++) {
-    m.axis[i].motor_friction = 0.1;
-    m.axis[i].load_friction = sim_axis_is_rotary(i) ? 20 : 100;
-    m.axis[i].backlash = sim_axis_is_rotary(i) ? 0.003 * DEG : 5e-6;
-  }
+  nonlinear_machine(&m);
   sim_axis *x = &m.axis[SIM_X];
   x->encoder = SIM_ENC_MOTOR;
   x->backlash_comp = 4e-6;
@@ -445,12 +451,7 @@ static void bound_vs_rows(const sim_machine *m, int axis, double amp) {
 static void test_cycle_bound_conservative(void **state) {
   (void)state;
   sim_machine m;
-  machine(&m);
-  for (int i = 0; i < SIM_NAXES; i++) {
-    m.axis[i].motor_friction = 0.1;
-    m.axis[i].load_friction = sim_axis_is_rotary(i) ? 20 : 100;
-    m.axis[i].backlash = sim_axis_is_rotary(i) ? 0.003 * DEG : 5e-6;
-  }
+  nonlinear_machine(&m);
   bound_vs_rows(&m, SIM_X, 2e-3);
   bound_vs_rows(&m, SIM_A, 2 * DEG);
 }
@@ -458,12 +459,7 @@ static void test_cycle_bound_conservative(void **state) {
 static void test_deterministic_over_threads(void **state) {
   (void)state;
   sim_machine m;
-  machine(&m);
-  for (int i = 0; i < SIM_NAXES; i++) {
-    m.axis[i].motor_friction = 0.1;
-    m.axis[i].load_friction = sim_axis_is_rotary(i) ? 20 : 100;
-    m.axis[i].backlash = sim_axis_is_rotary(i) ? 0.003 * DEG : 5e-6;
-  }
+  nonlinear_machine(&m);
   sim_traj cmd = all_axes(1.0), a[3];
   sim_servo_opts o;
   sim_servo_opts_default(&o);

@@ -1,5 +1,8 @@
 #include "testutil.h"
 
+#include "sim/caseio.h"
+#include "sim/piece.h"
+
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -30,4 +33,14 @@ const char *tu_tmpdir(void) {
     }
   }
   return buf;
+}
+
+int tu_default_s_piece(sim_piece *pc) {
+  sim_machine m;
+  dyn_err err = {0};
+  if (sim_case_load(NULL, &m, &err) || sim_piece_build(&m, SIM_PIECE_S, pc, &err)) {
+    fprintf(stderr, "setup: %s\n", err.msg);
+    return -1;
+  }
+  return 0;
 }

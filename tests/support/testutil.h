@@ -21,4 +21,9 @@ const char *tu_src(const char *rel);
 /* A fresh temporary directory for the running test (static buffer). */
 const char *tu_tmpdir(void);
 
+/* Builds the S piece of the embedded default case into *pc (free with
+ * sim_piece_free); for group fixtures: 0, or -1 with the error on stderr. */
+struct sim_piece;
+int tu_default_s_piece(struct sim_piece *pc);
+
 #endif
