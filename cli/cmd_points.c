@@ -39,7 +39,8 @@ typedef struct points_args {
   cli_machine_args margs;
   const char *out, *params;
   int piece, optimal, json, design_opt; /* design_opt: an option that needs --optimal was given */
-  double noise_um, step_mm, threads;
+  double noise_um, step_mm;
+  int threads;
 } points_args;
 
 enum { O_SET = 1, O_OUT, O_PIECE, O_HELP, O_OPTIMAL, O_PARAMS, O_NOISE, O_STEP, O_THREADS, O_JSON };
@@ -58,9 +59,7 @@ static int parse_option(points_args *a, int c) {
       if (cli_parse_double("points", "--step-mm", optarg, 0.1, 100, &a->step_mm)) return CLI_EXIT_USAGE;
       break;
     case O_THREADS:
-      if (cli_parse_double("points", "--threads", optarg, 1, 256, &a->threads)) return CLI_EXIT_USAGE;
-      if (a->threads != floor(a->threads))
-        return cli_usage_error("points", "--threads: %s is not a whole number (allowed 1 .. 256)", optarg);
+      if (cli_parse_count("points", "--threads", optarg, 1, 256, &a->threads)) return CLI_EXIT_USAGE;
       break;
     case O_JSON: a->json = 1; break;
     default: return CLI_EXIT_USAGE; /* parse_args handles '?' before */
@@ -209,7 +208,7 @@ static int run_optimal(const points_args *a, const sim_machine *m) {
   ident_pd_opts_init(&o);
   o.sigma = a->noise_um * 1e-6;
   o.step = a->step_mm * 1e-3;
-  o.threads = (int)a->threads;
+  o.threads = a->threads;
   if (isatty(fileno(stderr))) o.progress = progress;
   ident_pd_result r;
   int rc = ident_plan_design(m, &s, &o, &r, &err);

@@ -49,13 +49,6 @@ static int parse_solver(const char *cmd, const char *text, int *solver) {
   return 0;
 }
 
-static int parse_param_set(const char *cmd, const char *text, double *out) {
-  int rc = cli_parse_double(cmd, "--param-set", text, 0, TUNE_MD_MAX_INDEX - 1, out);
-  if (!rc && *out != floor(*out))
-    rc = cli_usage_error(cmd, "--param-set: '%s' is not a whole number (allowed 0 .. 5)", text);
-  return rc;
-}
-
 /* One option; 1 for --help. */
 static int parse_option(const char *cmd, int o, cli_pipe_args *a) {
   switch (o) {
@@ -74,7 +67,7 @@ static int parse_option(const char *cmd, int o, cli_pipe_args *a) {
     case O_MD: a->md_path = optarg; return 0;
     case O_LISTING: a->listing = optarg; return 0;
     case O_AXMAP: a->axis_map = optarg; return 0;
-    case O_PSET: return parse_param_set(cmd, optarg, &a->param_set);
+    case O_PSET: return cli_parse_count(cmd, "--param-set", optarg, 0, TUNE_MD_MAX_INDEX - 1, &a->param_set);
     case O_OUT: a->out = optarg; return 0;
     default: return 1;
   }
@@ -225,7 +218,7 @@ int cli_pipe_tune(const cli_pipe_args *a, const char *label, const sim_machine *
                   const ident_result *r, const tune_md *md, tune_result **out) {
   tune_opts o;
   tune_opts_init(&o);
-  o.param_set = (int)a->param_set;
+  o.param_set = a->param_set;
   tune_result *t = *out = calloc(1, sizeof *t);
   if (!t) return cli_fail(&(dyn_err){DYN_ENOMEM, "out of memory"});
   if (isatty(fileno(stderr))) fprintf(stderr, "%s: checking the proposal by simulation\n", label);

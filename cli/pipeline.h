@@ -33,7 +33,7 @@ typedef struct cli_pipe_args {
   double noise_um;            /* 0 = estimated */
   int threads;                /* 0 = default */
   int max_iterations;         /* --max-iterations; 0 = the library's default (50) */
-  double param_set;
+  int param_set;
   int solver, json, zones, allow_missing, no_nuisance, no_ce, no_cache;
 } cli_pipe_args;
 
