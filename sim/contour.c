@@ -18,6 +18,9 @@
 /* Golden-section steps of the continuous refinement over two sample
  * intervals: 0.618^60 ~ 3e-13 of the interval. */
 #define REFINE_STEPS 60
+/* Relative margin (of R + flute length) by which a pose's lower bound must
+ * exceed the best entry so far to be skipped without the exact test. */
+#define BOUND_MARGIN 1e-9
 
 typedef struct cutter {
   double radius, flute;
@@ -40,6 +43,20 @@ static pose pose_at(const cutter *c, const double *q) {
 static double line_dist(const pose *p, sim_vec3 x) {
   sim_vec3 w = sim_v3_sub(x, p->tip);
   return sim_v3_norm(sim_v3_axpy(-sim_v3_dot(w, p->axis), p->axis, w));
+}
+
+/* A lower bound of entry(c, p, x, n), given d = line_dist(p, x). Every
+ * point x + s n inside the cutter has |s| >= D = d - R (the distance to a
+ * line changes by at most |s|) and s >= L, the least height of the cutter
+ * along n above x: (tip - x).n + min(0, flute a.n) - R sqrt(1 - (a.n)^2).
+ * When D > 0 and L > -D, s <= -D is ruled out, so s >= max(L, D); else
+ * s >= L. Only ever compared with a margin far above the rounding of
+ * either computation (point_dev). */
+static double entry_bound(const cutter *c, const pose *p, sim_vec3 x, sim_vec3 n, double d) {
+  double na = sim_v3_dot(n, p->axis), D = d - c->radius;
+  double L = sim_v3_dot(sim_v3_sub(p->tip, x), n) + fmin(0.0, c->flute * na) -
+             c->radius * sqrt(fmax(0.0, 1.0 - na * na));
+  return (D > 0 && L > -D) ? fmax(L, D) : L;
 }
 
 /* Where the line x + s n enters the solid cutter of pose p (flank radius
@@ -155,12 +172,16 @@ static int point_dev(const cutter *c, const sim_path *path, const sim_traj *act,
   int ic = first_at_or_after(act, sim_path_param_of(path, pt->u));
   if (ic >= n) ic = n - 1;
   double reach = REACH_RADII * c->radius;
+  /* far above the rounding of entry and entry_bound (~1e-16 of R + flute) */
+  double margin = BOUND_MARGIN * (c->radius + c->flute);
   double best = INFINITY;
   int ibest = -1;
   for (int dir = -1; dir <= 1; dir += 2) {
     for (int i = (dir < 0) ? ic : ic + 1; i >= 0 && i < n; i += dir) {
       const pose *ps = pose_of(poses, i);
-      if (line_dist(ps, pt->p) > reach) break;
+      double d = line_dist(ps, pt->p);
+      if (d > reach) break;
+      if (entry_bound(c, ps, pt->p, pt->n, d) > best + margin) continue; /* cannot be below best */
       double s = entry(c, ps, pt->p, pt->n);
       if (s < best) best = s, ibest = i;
     }
