@@ -13,15 +13,25 @@
 #define TIP_BELOW_RULING 0.5e-3
 /* Points per ruling in the least-squares fit of the cutter axis. */
 #define FIT_POINTS 11
-/* Levenberg-Marquardt iterations from the DPO start. A fixed count (no early
- * exit) keeps the result a smooth function of u. After 6 steps the gaps are
- * within 0.01 nm of their limit; the top point's tangential shift still
- * creeps along a flat valley (about 1e-6 rad of axis per step) where the
- * gaps do not change (docs/toolpath.md). */
-#define FIT_ITERATIONS 6
-/* Relative LM damping: regularises the tangential shifts of the axis, to
- * which the fit is insensitive where the surface has little twist. */
+/* The fit: Levenberg-Marquardt with a relative damping (times FIT_POINTS,
+ * the scale of the normal matrix: a translation across the ruling moves
+ * every gap by 1). Where the twist of the surface passes through zero the
+ * gaps stop depending on the tangential tilt of the axis, and a damped step
+ * then leaves that tilt where it was (docs/toolpath.md).
+ * From the DPO start (a direct cutter location, the first node of a table):
+ * FIT_STEPS_COLD steps, the first FIT_STEPS_DAMPED at FIT_DAMPING, then the
+ * damping divided by 10 per step down to FIT_DAMPING_MIN, so that the
+ * tangential tilt converges also where the twist is small. FIT_DAMPING_MIN
+ * stays far above the rounding of the normal matrix (~1e-15 relative),
+ * which on a developable surface (cone) is singular in that direction.
+ * From the previous nodes' solution extrapolated to the next node of a
+ * table: FIT_STEPS_WARM step at FIT_DAMPING; there the damping keeps the
+ * tilt continuous through the zeros of the twist. */
 #define FIT_DAMPING 1e-9
+#define FIT_DAMPING_MIN 1e-13
+#define FIT_STEPS_COLD 12
+#define FIT_STEPS_DAMPED 4
+#define FIT_STEPS_WARM 1
 /* Nodes of the C2 cubic-spline table of a pass (docs/toolpath.md: the table
  * reproduces the exact cutter locations to a few nm). */
 #define TABLE_NODES 8001
@@ -33,13 +43,29 @@
 
 /* ---- one cutter location on a ruling ------------------------------------ */
 
+/* Fit point k of a ruling: v_k = k / (FIT_POINTS - 1), bottom to top. */
+static inline double fit_v(int k) { return (double)k / (FIT_POINTS - 1); }
+
+/* A ruling of the surface at u: its ends and its outward normals. On a ruled
+ * surface S_u x S_v = (t0 + v (t1 - t0)) x (c1 - c0) is linear in v, so the
+ * unit normal at v is (na + v nb) / |na + v nb| (the side sign included);
+ * inv[k] = 1 / |na + v_k nb|. Every gap and derivative of the fit then needs
+ * only dot products with na and nb, formed once per evaluation. */
 typedef struct ruling {
-  sim_vec3 s[FIT_POINTS];  /* points along the ruling, bottom to top */
-  sim_vec3 n[FIT_POINTS];  /* unit outward normals there */
-  sim_vec3 c0;             /* bottom end */
+  sim_vec3 c0, c1; /* bottom and top ends */
+  sim_vec3 sv;     /* c1 - c0 */
+  sim_vec3 na, nb;
+  double inv[FIT_POINTS];
   double radius;
-  double e0n[FIT_POINTS];  /* e[0].n_k of the fit's directions (locate), constant over its iterations */
 } ruling;
+
+/* The fit's start and directions: the DPO axis through p[0], p[1]; e[0]
+ * across it towards the mean of the end normals, e[1] = (axis) x e[0];
+ * ena, enb = e[0].na, e[0].nb. */
+typedef struct fit_frame {
+  sim_vec3 p[2], e[2];
+  double ena, enb;
+} fit_frame;
 
 /* Fitted parameters: the bottom axis point moves along e[0] (towards the
  * surface) by x[0], the top one across the start axis by x[1] e[0] + x[2] e[1].
@@ -48,46 +74,97 @@ typedef struct ruling {
  * fit would drift along that valley and the cutter locations would not be a
  * smooth function of u (docs/toolpath.md). */
 #define NPAR 3
-static void axis_points(const sim_vec3 p[2], const sim_vec3 e[2], const double x[NPAR], sim_vec3 *q0, sim_vec3 *q1) {
-  *q0 = sim_v3_axpy(x[0], e[0], p[0]);
-  *q1 = sim_v3_axpy(x[2], e[1], sim_v3_axpy(x[1], e[0], p[1]));
+static void axis_points(const fit_frame *f, const double x[NPAR], sim_vec3 *q0, sim_vec3 *q1) {
+  *q0 = sim_v3_axpy(x[0], f->e[0], f->p[0]);
+  *q1 = sim_v3_axpy(x[2], f->e[1], sim_v3_axpy(x[1], f->e[0], f->p[1]));
 }
 
-/* Gap between the cutter (axis through q0, q1) and the tangent plane of the
- * surface at each ruling point, positive = the cutter stays off the surface:
- * (axis point beside s_k - s_k).n_k minus the half-width of the cylinder
- * across the plane, R sqrt(1 - (a.n_k)^2). Distances to the ruling points
- * alone would not do: any axis parallel to the ruling at distance R makes
- * them zero, while the cylinder then crosses the twisted surface.
- * With jac != NULL also d res_k / d x_j in closed form (q0, q1 from
- * axis_points with the directions e): one pass instead of the 2 NPAR + 1
- * residual evaluations of central differences. Returns -1 when the axis is
+/* The ruling of s at u from one evaluation (point and tangent) of each guide
+ * curve. */
+static void ruling_at(const sim_surface *s, double radius, double u, ruling *r) {
+  sim_vec3 t0, t1;
+  sim_curve_eval(&s->bottom, u, &r->c0, &t0, NULL);
+  sim_curve_eval(&s->top, u, &r->c1, &t1, NULL);
+  double side = s->side >= 0 ? 1.0 : -1.0;
+  r->sv = sim_v3_sub(r->c1, r->c0);
+  r->na = sim_v3_scale(sim_v3_cross(t0, r->sv), side);
+  r->nb = sim_v3_scale(sim_v3_cross(sim_v3_sub(t1, t0), r->sv), side);
+  r->radius = radius;
+  for (int k = 0; k < FIT_POINTS; k++) r->inv[k] = 1.0 / sim_v3_norm(sim_v3_axpy(fit_v(k), r->nb, r->na));
+}
+
+/* Double-point offset: the axis through the ruling ends, each offset by R
+ * along its own normal. */
+static void fit_frame_at(const ruling *r, fit_frame *f) {
+  sim_vec3 n0 = sim_v3_scale(r->na, r->inv[0]);
+  sim_vec3 n1 = sim_v3_scale(sim_v3_add(r->na, r->nb), r->inv[FIT_POINTS - 1]);
+  f->p[0] = sim_v3_axpy(r->radius, n0, r->c0);
+  f->p[1] = sim_v3_axpy(r->radius, n1, r->c1);
+  sim_vec3 a0 = sim_v3_unit(sim_v3_sub(f->p[1], f->p[0]));
+  sim_vec3 nm = sim_v3_add(n0, n1);
+  f->e[0] = sim_v3_unit(sim_v3_axpy(-sim_v3_dot(nm, a0), a0, nm));
+  f->e[1] = sim_v3_cross(a0, f->e[0]);
+  f->ena = sim_v3_dot(f->e[0], r->na);
+  f->enb = sim_v3_dot(f->e[0], r->nb);
+}
+
+/* Gap between the cutter (axis through q0, q1 of x) and the tangent plane of
+ * the surface at each fit point s_k, positive = the cutter stays off the
+ * surface: (axis point beside s_k - s_k).n_k minus the half-width of the
+ * cylinder across the plane, R sqrt(1 - (a.n_k)^2). Distances to the ruling
+ * points alone would not do: any axis parallel to the ruling at distance R
+ * makes them zero, while the cylinder then crosses the twisted surface.
+ * With w_k = s_k - q0 = w0 + v_k sv and sv.n_k = 0 the gap is
+ * (w_k.a)(a.n_k) - w0.n_k - R sqrt(1 - (a.n_k)^2).
+ * *max_gap = max_k |gap_k|. With jtj != NULL also the Gauss-Newton normal
+ * equations, jtj = J^T J (lower triangle) and jtr = -J^T gap, with the
+ * closed-form Jacobian J = d gap / d x. Returns -1 when the axis is
  * degenerate (q0 = q1 or along a normal), else 0. */
-static int ruling_residuals(const ruling *r, sim_vec3 q0, sim_vec3 q1, const sim_vec3 e[2], double *res,
-                            double (*jac)[NPAR]) {
+static int fit_eval(const ruling *r, const fit_frame *f, const double x[NPAR], double jtj[NPAR][NPAR],
+                    double jtr[NPAR], double *max_gap) {
+  sim_vec3 q0, q1;
+  axis_points(f, x, &q0, &q1);
   sim_vec3 d = sim_v3_sub(q1, q0);
   double len = sim_v3_norm(d);
   if (!(len > 0)) return -1;
-  sim_vec3 a = sim_v3_unit(d);
-  /* dq0/dx = (e0, 0, 0), d(q1 - q0)/dx = (-e0, e0, e1), da = (I - a a^T) d(q1 - q0) / len */
-  sim_vec3 dd[NPAR] = {sim_v3_scale(e[0], -1.0), e[0], e[1]};
-  sim_vec3 da[NPAR];
-  for (int j = 0; j < NPAR; j++) da[j] = sim_v3_scale(sim_v3_axpy(-sim_v3_dot(a, dd[j]), a, dd[j]), 1.0 / len);
-  double dq0a = sim_v3_dot(e[0], a);
-  for (int k = 0; k < FIT_POINTS; k++) {
-    sim_vec3 w = sim_v3_sub(r->s[k], q0);
-    double wa = sim_v3_dot(w, a);
-    sim_vec3 c = sim_v3_axpy(wa, a, q0);
-    double an = sim_v3_dot(a, r->n[k]), root = sqrt(1 - an * an);
-    res[k] = sim_v3_dot(sim_v3_sub(c, r->s[k]), r->n[k]) - r->radius * root;
-    if (!jac) continue;
-    if (!(root > 0)) return -1;
-    /* res = (q0 - s).n + (w.a)(a.n) - R root: d res = dq0.n + d(w.a) an + (w.a + R an / root) d(a.n),
-     * dq0 = e0 for x[0] only */
-    double g = wa + r->radius * an / root;
-    jac[k][0] = r->e0n[k] + (-dq0a + sim_v3_dot(w, da[0])) * an + g * sim_v3_dot(da[0], r->n[k]);
-    for (int j = 1; j < NPAR; j++) jac[k][j] = sim_v3_dot(w, da[j]) * an + g * sim_v3_dot(da[j], r->n[k]);
+  sim_vec3 a = sim_v3_scale(d, 1.0 / len), w0 = sim_v3_sub(r->c0, q0);
+  double an_a = sim_v3_dot(a, r->na), an_b = sim_v3_dot(a, r->nb);
+  double wa_a = sim_v3_dot(w0, a), wa_b = sim_v3_dot(r->sv, a);
+  double wn_a = sim_v3_dot(w0, r->na), wn_b = sim_v3_dot(w0, r->nb);
+  /* derivatives of those along x: d(q1 - q0)/dx = (-e0, e0, e1),
+   * da = (I - a a^T) d(q1 - q0) / len, dw0/dx = (-e0, 0, 0) */
+  double dan_a[NPAR], dan_b[NPAR], dwa_a[NPAR], dwa_b[NPAR];
+  if (jtj) {
+    const sim_vec3 dd[NPAR] = {sim_v3_scale(f->e[0], -1.0), f->e[0], f->e[1]};
+    for (int j = 0; j < NPAR; j++) {
+      sim_vec3 da = sim_v3_scale(sim_v3_axpy(-sim_v3_dot(a, dd[j]), a, dd[j]), 1.0 / len);
+      dan_a[j] = sim_v3_dot(da, r->na), dan_b[j] = sim_v3_dot(da, r->nb);
+      dwa_a[j] = sim_v3_dot(w0, da), dwa_b[j] = sim_v3_dot(r->sv, da);
+    }
+    dwa_a[0] -= sim_v3_dot(f->e[0], a);
+    for (int i = 0; i < NPAR; i++) {
+      jtr[i] = 0;
+      for (int j = 0; j <= i; j++) jtj[i][j] = 0;
+    }
   }
+  double rad = r->radius, mx = 0;
+  for (int k = 0; k < FIT_POINTS; k++) {
+    double v = fit_v(k), inv = r->inv[k];
+    double an = (an_a + v * an_b) * inv, wa = wa_a + v * wa_b, root = sqrt(1 - an * an);
+    double res = wa * an - (wn_a + v * wn_b) * inv - rad * root;
+    if (fabs(res) > mx) mx = fabs(res); /* not fmax: a library call here */
+    if (!jtj) continue;
+    if (!(root > 0)) return -1;
+    /* d res = d(wa) an + (wa + R an / root) d(an) - d(w0.n), d(w0.n)/dx0 = -e0.n */
+    double g = wa + rad * an / root, jk[NPAR];
+    for (int j = 0; j < NPAR; j++) jk[j] = (dwa_a[j] + v * dwa_b[j]) * an + g * (dan_a[j] + v * dan_b[j]) * inv;
+    jk[0] += (f->ena + v * f->enb) * inv;
+    for (int i = 0; i < NPAR; i++) {
+      jtr[i] -= jk[i] * res;
+      for (int j = 0; j <= i; j++) jtj[i][j] += jk[i] * jk[j];
+    }
+  }
+  *max_gap = mx;
   return 0;
 }
 
@@ -120,74 +197,43 @@ static int solve_spd(double a[NPAR][NPAR], double b[NPAR], double x[NPAR]) {
   return 0;
 }
 
-/* One Levenberg-Marquardt step of the least-squares axis fit. */
-static int fit_step(const ruling *r, const sim_vec3 p[2], const sim_vec3 e[2], double x[NPAR]) {
-  double res[FIT_POINTS], jac[FIT_POINTS][NPAR];
-  sim_vec3 q0, q1;
-  axis_points(p, e, x, &q0, &q1);
-  if (ruling_residuals(r, q0, q1, e, res, jac)) return -1;
-  double a[NPAR][NPAR] = {{0}}, g[NPAR] = {0}, dx[NPAR];
-  /* solve_spd reads the lower triangle only */
-  for (int k = 0; k < FIT_POINTS; k++)
-    for (int i = 0; i < NPAR; i++) {
-      g[i] -= jac[k][i] * res[k];
-      for (int j = 0; j <= i; j++) a[i][j] += jac[k][i] * jac[k][j];
-    }
-  /* the translation across the ruling moves every residual by 1: scale = K */
-  for (int i = 0; i < NPAR; i++) a[i][i] += FIT_DAMPING * FIT_POINTS;
+/* One Levenberg-Marquardt step of the least-squares axis fit with the
+ * relative damping; *max_gap = max |gap| at x before the step. */
+static int fit_step(const ruling *r, const fit_frame *f, double damping, double x[NPAR], double *max_gap) {
+  double a[NPAR][NPAR], g[NPAR], dx[NPAR];
+  if (fit_eval(r, f, x, a, g, max_gap)) return -1;
+  for (int i = 0; i < NPAR; i++) a[i][i] += damping * FIT_POINTS;
   if (solve_spd(a, g, dx)) return -1;
   for (int i = 0; i < NPAR; i++) x[i] += dx[i];
   return 0;
 }
 
-/* The ruling of s at u: FIT_POINTS points and unit outward normals, from
- * one evaluation (point and tangent) of each guide curve; the same values as
- * sim_surface_eval / sim_surface_normal at (u, v_k). *c1 = its top end. */
-static void ruling_at(const sim_surface *s, double radius, double u, ruling *r, sim_vec3 *c1) {
-  sim_vec3 p0, p1, t0, t1;
-  sim_curve_eval(&s->bottom, u, &p0, &t0, NULL);
-  sim_curve_eval(&s->top, u, &p1, &t1, NULL);
-  sim_vec3 sv = sim_v3_sub(p1, p0);
-  double side = s->side >= 0 ? 1.0 : -1.0;
-  r->radius = radius;
-  r->c0 = sim_v3_lerp(p0, p1, 0.0);
-  *c1 = sim_v3_lerp(p0, p1, 1.0);
-  for (int k = 0; k < FIT_POINTS; k++) {
-    double v = (double)k / (FIT_POINTS - 1);
-    r->s[k] = sim_v3_lerp(r->c0, *c1, v);
-    r->n[k] = sim_v3_scale(sim_v3_unit(sim_v3_cross(sim_v3_lerp(t0, t1, v), sv)), side);
-  }
-}
-
-/* The least-squares cutter location on the ruling of s at u, from the
- * double-point-offset start; max_dev = max |gap| (ruling_residuals) along it;
- * *c1 = the top end of the ruling. */
-static int locate(const sim_surface *s, double radius, double u, sim_cl *cl, double *max_dev, sim_vec3 *c1) {
+/* The least-squares cutter location on the ruling of s at u: cold = 1 from
+ * the DPO start, cold = 0 from x (FIT_* above). x out: the fitted
+ * parameters. *max_gap (may be NULL) = max |gap| along the ruling at the
+ * result; *c1 = the top end of the ruling. */
+static int locate(const sim_surface *s, double radius, double u, int cold, double x[NPAR], sim_cl *cl,
+                  double *max_gap, sim_vec3 *c1) {
   ruling r;
-  ruling_at(s, radius, u, &r, c1);
-  sim_vec3 n0 = r.n[0], n1 = r.n[FIT_POINTS - 1];
-  sim_vec3 p[2] = {sim_v3_axpy(radius, n0, r.c0), sim_v3_axpy(radius, n1, *c1)};
-  sim_vec3 a0 = sim_v3_unit(sim_v3_sub(p[1], p[0]));
-  sim_vec3 nm = sim_v3_add(n0, n1);
-  sim_vec3 e[2];
-  e[0] = sim_v3_unit(sim_v3_axpy(-sim_v3_dot(nm, a0), a0, nm));
-  e[1] = sim_v3_cross(a0, e[0]);
-  for (int k = 0; k < FIT_POINTS; k++) r.e0n[k] = sim_v3_dot(e[0], r.n[k]);
-  double x[NPAR] = {0};
-  for (int it = 0; it < FIT_ITERATIONS; it++)
-    if (fit_step(&r, p, e, x)) return DYN_ESOLVER;
-  sim_vec3 q0, q1;
-  axis_points(p, e, x, &q0, &q1);
-  double res[FIT_POINTS];
-  if (ruling_residuals(&r, q0, q1, e, res, NULL)) return DYN_ESOLVER;
-  double mx = 0;
-  for (int k = 0; k < FIT_POINTS; k++) mx = fmax(mx, fabs(res[k]));
+  fit_frame f;
+  ruling_at(s, radius, u, &r);
+  fit_frame_at(&r, &f);
+  double mx = 0, damping = FIT_DAMPING;
+  if (cold) memset(x, 0, NPAR * sizeof *x);
+  for (int it = 0; it < (cold ? FIT_STEPS_COLD : FIT_STEPS_WARM); it++) {
+    if (fit_step(&r, &f, damping, x, &mx)) return DYN_ESOLVER;
+    if (cold && it + 1 >= FIT_STEPS_DAMPED) damping = fmax(0.1 * damping, FIT_DAMPING_MIN);
+  }
+  if (max_gap && fit_eval(&r, &f, x, NULL, NULL, &mx)) return DYN_ESOLVER;
   if (!(mx < radius)) return DYN_ESOLVER;
+  sim_vec3 q0, q1;
+  axis_points(&f, x, &q0, &q1);
   sim_vec3 a = sim_v3_unit(sim_v3_sub(q1, q0));
   sim_vec3 foot = sim_v3_axpy(sim_v3_dot(sim_v3_sub(r.c0, q0), a), a, q0);
   cl->tip = sim_v3_axpy(-TIP_BELOW_RULING, a, foot);
   cl->axis = a;
-  if (max_dev) *max_dev = mx;
+  if (max_gap) *max_gap = mx;
+  *c1 = r.c1;
   return DYN_OK;
 }
 
@@ -203,7 +249,8 @@ int sim_toolpath_locate(const sim_surface *s, double radius, double u, sim_cl *c
   if (!s || !cl || !(radius > 0))
     return dyn_err_set(err, DYN_EINVAL, "tool positioning: missing surface or non-positive cutter radius");
   sim_vec3 c1;
-  if (locate(s, radius, u, cl, max_dev, &c1)) return locate_error(u, radius, err);
+  double x[NPAR];
+  if (locate(s, radius, u, 1, x, cl, max_dev, &c1)) return locate_error(u, radius, err);
   return DYN_OK;
 }
 
@@ -281,6 +328,13 @@ static void table_free(table_ctx *t) {
   free(t);
 }
 
+/* Start of the fit at a node of a table from the last three nodes (hist,
+ * newest first): the quadratic through their fitted parameters, which are
+ * shifts along each node's own fit directions and so turn smoothly with u. */
+static void warm_start(const double hist[3][NPAR], double x[NPAR]) {
+  for (int j = 0; j < NPAR; j++) x[j] = 3 * (hist[0][j] - hist[1][j]) + hist[2][j];
+}
+
 /* Tabulates the cutter locations of surface si of pc and checks that the
  * flank covers every ruling. */
 static int build_surface_pass(const sim_machine *m, const sim_piece *pc, int si, table_ctx **out, dyn_err *err) {
@@ -301,11 +355,15 @@ static int build_surface_pass(const sim_machine *m, const sim_piece *pc, int si,
   t->u0 = s->u0;
   t->h = (s->u1 - s->u0) / (TABLE_NODES - 1);
   int rc = DYN_OK;
+  double hist[3][NPAR] = {{0}}; /* fitted parameters of the last three nodes, newest first */
   for (int i = 0; i < TABLE_NODES && rc == DYN_OK; i++) {
     double u = (i == TABLE_NODES - 1) ? s->u1 : s->u0 + i * t->h;
     sim_cl cl;
     sim_vec3 c1;
-    if (locate(s, radius, u, &cl, NULL, &c1)) {
+    double x[NPAR];
+    int cold = i < 3; /* the first nodes from DPO: no history to extrapolate */
+    if (!cold) warm_start(hist, x);
+    if (locate(s, radius, u, cold, x, &cl, NULL, &c1)) {
       rc = locate_error(u, radius, err);
       dyn_err_prefix(err, "surface %d", si + 1);
       break;
@@ -319,6 +377,8 @@ static int build_surface_pass(const sim_machine *m, const sim_piece *pc, int si,
       break;
     }
     cl_to_row(&cl, t->y + (size_t)i * NCOMP);
+    memmove(hist[1], hist[0], 2 * sizeof hist[0]);
+    memcpy(hist[0], x, sizeof hist[0]);
   }
   if (rc == DYN_OK)
     for (int k = 0; k < NCOMP; k++) spline_fit(TABLE_NODES, t->h, t->y + k, t->m2 + k, work);

@@ -236,13 +236,72 @@ static void test_table_and_flank(void **state) {
     }
     printf("piece %d: table vs direct positions: tip %.3g nm, axis %.3g urad, max ruling gap %.3g nm\n", kind,
            worst_tip * 1e9, worst_ax * 1e6, worst_gap * 1e9);
-    /* the table is C2, the exact locations only C1 at the B-spline knots */
-    assert_close(worst_tip, 0, 10e-9, 0, "table vs direct: tip (m)");
-    assert_close(worst_ax, 0, 20e-6, 0, "table vs direct: axis");
-    assert_close(worst_gap, 0, 0.1e-6, 0, "table vs direct: max ruling gap (m)");
+    /* the table is C2, the exact locations only C1 at the B-spline knots
+     * (measured: 0.6 nm, 0.03 urad, 0.02 nm) */
+    assert_close(worst_tip, 0, 2e-9, 0, "table vs direct: tip (m)");
+    assert_close(worst_ax, 0, 0.2e-6, 0, "table vs direct: axis");
+    assert_close(worst_gap, 0, 0.1e-9, 0, "table vs direct: max ruling gap (m)");
     sim_toolpath_free(&tp);
     sim_piece_free(&pc);
   }
+}
+
+/* The table's nodes (8001 per pass, equally spaced in u: docs/toolpath.md)
+ * are fitted by one Levenberg-Marquardt step from the previous nodes'
+ * solution extrapolated; sim_toolpath_locate fits from the DPO start with
+ * a damping that decreases to 1e-13, iterated to convergence. Both must
+ * reach the same least-squares minimum: the same max gap to 1e-13 m at every
+ * node, the same tip to 0.1 nm and axis to 0.2 urad. The measured worst
+ * cases (2e-11 m, 4e-8 rad) sit where the twist of the surface passes
+ * through zero: there the gaps do not depend on the tangential tilt of the
+ * axis (it changes them by < 1e-15 m), the cold fit converges slowly along
+ * it and the table keeps it continuous. Elsewhere they agree to ~1e-12 m.
+ * And the table is smooth: the third differences of the unit axis over the
+ * nodes stay below 2e-6 (the exact axis is only C1 at the guide curves'
+ * knots, which gives 5e-7; the earlier fixed 6 steps from DPO left bumps of
+ * 1e-5 rad in the tilt at the zeros of the twist, third differences 6e-5). */
+static void test_table_nodes_converged(void **state) {
+  (void)state;
+  enum { NODES = 8001 };
+  sim_machine m = machine();
+  double r = 0.5 * m.proc.cutter_diameter;
+  sim_piece pc;
+  sim_toolpath tp;
+  build(&m, SIM_PIECE_S, &pc, &tp);
+  for (int si = 0; si < tp.npass; si++) {
+    const sim_surface *s = &pc.surf[si];
+    const sim_path *p = &tp.pass[si];
+    double h = (s->u1 - s->u0) / (NODES - 1), worst_tip = 0, worst_ax = 0, worst_gap = 0, worst_d3 = 0;
+    sim_vec3 ax[4] = {{0, 0, 0}};
+    for (int i = 0; i < NODES; i++) {
+      double u = i == NODES - 1 ? s->u1 : s->u0 + i * h;
+      sim_cl a, b;
+      p->eval(p->ctx, sim_path_param_of(p, u), &a);
+      dyn_err err;
+      if (sim_toolpath_locate(s, r, u, &b, NULL, &err)) fail_msg("locate: %s", err.msg);
+      worst_tip = fmax(worst_tip, sim_v3_norm(sim_v3_sub(a.tip, b.tip)));
+      worst_ax = fmax(worst_ax, sim_v3_norm(sim_v3_sub(a.axis, b.axis)));
+      double ssq_a, mx_a, ssq_b, mx_b;
+      ruling_error(s, u, a.tip, a.axis, r, &ssq_a, &mx_a);
+      ruling_error(s, u, b.tip, b.axis, r, &ssq_b, &mx_b);
+      worst_gap = fmax(worst_gap, fabs(mx_a - mx_b));
+      memmove(ax + 1, ax, 3 * sizeof ax[0]);
+      ax[0] = a.axis;
+      if (i >= 3) {
+        sim_vec3 d3 = sim_v3_sub(sim_v3_add(ax[0], sim_v3_scale(ax[2], 3)), sim_v3_add(ax[3], sim_v3_scale(ax[1], 3)));
+        worst_d3 = fmax(worst_d3, sim_v3_norm(d3));
+      }
+    }
+    printf("S surface %d: table nodes vs converged cold fit: tip %.3g nm, axis %.3g urad, max gap %.3g nm; "
+           "max third difference of the axis %.3g\n",
+           si + 1, worst_tip * 1e9, worst_ax * 1e6, worst_gap * 1e9, worst_d3);
+    assert_close(worst_tip, 0, 0.1e-9, 0, "table node vs converged cold fit: tip (m)");
+    assert_close(worst_ax, 0, 0.2e-6, 0, "table node vs converged cold fit: axis");
+    assert_close(worst_gap, 0, 1e-13, 0, "table node vs converged cold fit: max ruling gap (m)");
+    assert_close(worst_d3, 0, 2e-6, 0, "third differences of the table's axis over the nodes");
+  }
+  sim_toolpath_free(&tp);
+  sim_piece_free(&pc);
 }
 
 static void test_short_flute(void **state) {
@@ -327,7 +386,7 @@ static void test_circle_steady_feed(void **state) {
 int main(void) {
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(test_cone_exact_offset), cmocka_unit_test(test_s_least_squares),
-      cmocka_unit_test(test_table_and_flank),
+      cmocka_unit_test(test_table_and_flank), cmocka_unit_test(test_table_nodes_converged),
       cmocka_unit_test(test_climb_milling),   cmocka_unit_test(test_short_flute),
       cmocka_unit_test(test_circle_path),       cmocka_unit_test(test_circle_steady_feed),
   };
