@@ -45,7 +45,7 @@ static double qs(const feed_ws *w, int k, int ax) {
 }
 
 typedef struct violation {
-  int count;
+  int count;    /* samples x axes x kinds over a limit */
   double ratio; /* worst |value| / limit */
   int axis, kind, k;
   double value, limit;
@@ -102,17 +102,22 @@ static void verify(feed_ws *w, violation *vi) {
     sa[ax] = screen * a->amax * dt * dt;
     sj[ax] = screen * a->jmax * dt * dt * dt;
   }
+  /* the samples whose differences reach the rest before or after: exact test */
   for (int k = 1; k < w->n_out + 3; k++) {
-    int interior = k >= 3 && k < w->n_out;
+    if (k == 3 && w->n_out > 3) k = w->n_out;
+    for (int ax = 0; ax < SIM_NAXES; ax++) check_sample(w, k, ax, vi);
+  }
+  for (int k = 3; k < w->n_out; k++) {
     const double *q = w->q_out + (size_t)k * SIM_NAXES;
+    int bad = 0;
     for (int ax = 0; ax < SIM_NAXES; ax++) {
-      if (interior) {
-        double q0 = q[ax], q1 = q[ax - SIM_NAXES], q2 = q[ax - 2 * SIM_NAXES], q3 = q[ax - 3 * SIM_NAXES];
-        if (fabs(q0 - q1) <= sv[ax] && fabs(q0 - 2 * q1 + q2) <= sa[ax] && fabs(q0 - 3 * q1 + 3 * q2 - q3) <= sj[ax])
-          continue;
-      }
-      check_sample(w, k, ax, vi);
+      double q0 = q[ax], q1 = q[ax - SIM_NAXES], q2 = q[ax - 2 * SIM_NAXES], q3 = q[ax - 3 * SIM_NAXES];
+      /* not short-circuited (one branch per sample); NaN fails the screen */
+      bad |= !(fabs(q0 - q1) <= sv[ax]) | !(fabs(q0 - 2 * q1 + q2) <= sa[ax]) |
+             !(fabs(q0 - 3 * q1 + 3 * q2 - q3) <= sj[ax]);
     }
+    if (bad)
+      for (int ax = 0; ax < SIM_NAXES; ax++) check_sample(w, k, ax, vi);
   }
 }
 

@@ -31,6 +31,10 @@
 /* Longest motion planned, in samples. */
 #define FEED_SAMPLES_MAX 50000000
 
+/* The larger of a and b (b if either is NaN): inline, unlike fmax. */
+static inline double dmax(double a, double b) { return a > b ? a : b; }
+static inline double dmin(double a, double b) { return a < b ? a : b; }
+
 typedef struct feed_ws {
   const sim_machine *m;
   const sim_path *path;

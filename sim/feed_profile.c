@@ -6,16 +6,22 @@
 
 #include "feed_impl.h"
 
+#define SMOOTH_BLOCK 8
+
 /* Sliding minimum over [i - r, i + r] (clipped to the array), in place, in
  * O(n) by van Herk / Gil-Werman: block-wise prefix and suffix minima. */
 static void erode(double *a, int len, int r, double *pre, double *suf) {
   if (r <= 0) return;
   int blk = 2 * r + 1;
-  for (int i = 0; i < len; i++) pre[i] = (i % blk == 0) ? a[i] : fmin(pre[i - 1], a[i]);
-  for (int i = len - 1; i >= 0; i--) suf[i] = (i == len - 1 || (i + 1) % blk == 0) ? a[i] : fmin(suf[i + 1], a[i]);
+  for (int i = 0, b = 0; i < len; i++, b = b + 1 == blk ? 0 : b + 1) pre[i] = b == 0 ? a[i] : dmin(pre[i - 1], a[i]);
+  int last = len - 1 - (len - 1) % blk; /* first index of the last block */
+  for (int i = len - 1; i >= 0; i--) {
+    suf[i] = (i == len - 1 || i + 1 == last) ? a[i] : dmin(suf[i + 1], a[i]);
+    if (i + 1 == last) last -= blk;
+  }
   for (int i = 0; i < len; i++) {
     int lo = i - r < 0 ? 0 : i - r, hi = i + r > len - 1 ? len - 1 : i + r;
-    a[i] = fmin(suf[lo], pre[hi]);
+    a[i] = dmin(suf[lo], pre[hi]);
   }
 }
 
@@ -23,14 +29,14 @@ static void erode(double *a, int len, int r, double *pre, double *suf) {
  * v_{i+1}^2 <= v_i^2 + 2 a h with a the smaller limit of its two nodes. */
 static void forward_backward(const double *vl, const double *al, int n, double h, double *v) {
   v[0] = 0;
-  for (int i = 0; i < n; i++) v[i + 1] = fmin(vl[i + 1], sqrt(v[i] * v[i] + 2 * fmin(al[i], al[i + 1]) * h));
+  for (int i = 0; i < n; i++) v[i + 1] = dmin(vl[i + 1], sqrt(v[i] * v[i] + 2 * dmin(al[i], al[i + 1]) * h));
   v[n] = 0;
-  for (int i = n - 1; i >= 0; i--) v[i] = fmin(v[i], sqrt(v[i + 1] * v[i + 1] + 2 * fmin(al[i], al[i + 1]) * h));
+  for (int i = n - 1; i >= 0; i--) v[i] = dmin(v[i], sqrt(v[i + 1] * v[i + 1] + 2 * dmin(al[i], al[i + 1]) * h));
 }
 
 static int axis_moves(const feed_ws *w, int ax) {
   double mx = 0;
-  for (int i = 0; i <= w->n; i++) mx = fmax(mx, w->d[0][(size_t)i * SIM_NAXES + ax]);
+  for (int i = 0; i <= w->n; i++) mx = dmax(mx, w->d[0][(size_t)i * SIM_NAXES + ax]);
   return mx * (w->path->u1 - w->path->u0) > 1e-9;
 }
 
@@ -39,8 +45,8 @@ void feed_profile_window(feed_ws *w) {
   forward_backward(w->vlim, w->alim, n, w->h, w->v);
   double v_peak = 0, j_min = DBL_MAX, t_a = DBL_MAX;
   for (int i = 0; i <= n; i++) {
-    v_peak = fmax(v_peak, w->v[i]);
-    j_min = fmin(j_min, w->jlim[i]);
+    v_peak = dmax(v_peak, w->v[i]);
+    j_min = dmin(j_min, w->jlim[i]);
   }
   for (int ax = 0; ax < SIM_NAXES; ax++)
     if (axis_moves(w, ax)) t_a = fmin(t_a, w->m->axis[ax].amax / w->m->axis[ax].jmax);
@@ -49,7 +55,7 @@ void feed_profile_window(feed_ws *w) {
   double t = fmin(t_a, sqrt(v_peak / j_min));
   w->mf = (int)fmax(1.0, round(t / w->dt));
   t = w->mf * w->dt;
-  for (int i = 0; i <= n; i++) w->alim[i] = fmin(w->alim[i], w->jlim[i] * t);
+  for (int i = 0; i <= n; i++) w->alim[i] = dmin(w->alim[i], w->jlim[i] * t);
   w->reach = (w->mf + 3) * w->dt * v_peak;
   double r = ceil(w->reach / w->h);
   w->r_erode = r > n ? n : (int)r;
@@ -80,24 +86,22 @@ static int reserve(double **p, int *cap, size_t need, size_t width, dyn_err *err
 
 /* Samples the node profile (constant acceleration on each interval) at
  * k dt until it is at rest at u1, as offsets from u0 (the value
- * (u0 + s) - u0 the smoothing needs), into d[0 .. count-1]. */
-static void sample_trapezoid(feed_ws *w, int count, double *d) {
+ * (u0 + s) - u0 the smoothing needs), into d[0 .. count-1]. tn[i]: the time
+ * at node i (feed_profile_sample). */
+static void sample_trapezoid(const feed_ws *w, const double *tn, int count, double *d) {
   const double *v = w->v;
-  double u0 = w->path->u0, t0 = 0;
-  int i = 0;
+  double u0 = w->path->u0, h = w->h;
+  int i = 0, n = w->n;
   for (int k = 0; k < count; k++) {
     double t = k * w->dt;
-    while (i < w->n && t >= t0 + 2 * w->h / (v[i] + v[i + 1])) {
-      t0 += 2 * w->h / (v[i] + v[i + 1]);
-      i++;
-    }
-    if (i >= w->n) {
+    while (i < n && t >= tn[i + 1]) i++;
+    if (i >= n) {
       d[k] = w->path->u1 - u0;
       continue;
     }
-    double tau = t - t0, acc = (v[i + 1] * v[i + 1] - v[i] * v[i]) / (2 * w->h);
-    double s = i * w->h + v[i] * tau + 0.5 * acc * tau * tau;
-    s = fmin(fmax(s, i * w->h), (i + 1) * w->h);
+    double tau = t - tn[i], acc = (v[i + 1] * v[i + 1] - v[i] * v[i]) / (2 * h);
+    double s = i * h + v[i] * tau + 0.5 * acc * tau * tau;
+    s = dmin(dmax(s, i * h), (i + 1) * h);
     d[k] = (u0 + s) - u0;
   }
   d[count - 1] = w->path->u1 - u0;
@@ -114,13 +118,22 @@ static void smooth(feed_ws *w, int n_prev) {
   double u0 = w->path->u0, u1 = w->path->u1;
   int mf = w->mf, n_out = w->n_out, from = -1;
   const double *d = w->s_trap + (mf - 1);
+  double sums[SMOOTH_BLOCK];
   for (int k = 0; k < n_out; k++) {
-    double sum = 0;
-    const double *dk = d + k;
-    for (int l = 0; l < mf; l++) sum += dk[-l];
-    double u = u0 + sum / mf;
+    /* the window sums of SMOOTH_BLOCK samples at once, each in its own
+     * order l = 0..mf-1 (the same bits as one at a time) */
+    int j = k % SMOOTH_BLOCK;
+    if (j == 0) {
+      int nb = n_out - k < SMOOTH_BLOCK ? n_out - k : SMOOTH_BLOCK;
+      for (int b = 0; b < SMOOTH_BLOCK; b++) sums[b] = 0;
+      for (int l = 0; l < mf; l++) {
+        const double *dl = d + k - l;
+        for (int b = 0; b < nb; b++) sums[b] += dl[b];
+      }
+    }
+    double u = u0 + sums[j] / mf;
     if (k > 0 && u < w->u_out[k - 1]) u = w->u_out[k - 1];
-    u = fmin(u, u1);
+    u = dmin(u, u1);
     if (k == 0) u = u0;
     if (k == n_out - 1) u = u1;
     if (from < 0 && !(k < n_prev && u == w->u_out[k])) from = k;
@@ -130,8 +143,11 @@ static void smooth(feed_ws *w, int n_prev) {
 }
 
 int feed_profile_sample(feed_ws *w, dyn_err *err) {
-  double total = 0;
-  for (int i = 0; i < w->n; i++) total += 2 * w->h / (w->v[i] + w->v[i + 1]);
+  /* node times (the same sums the sampling compares with), in scr1: free
+   * between the erosion and the verification */
+  double *tn = w->scr1, total = 0;
+  tn[0] = 0;
+  for (int i = 0; i < w->n; i++) tn[i + 1] = total += 2 * w->h / (w->v[i] + w->v[i + 1]);
   double k = ceil(total / w->dt);
   if (!(k + w->mf < FEED_SAMPLES_MAX))
     return dyn_err_set(err, DYN_ERANGE,
@@ -150,7 +166,7 @@ int feed_profile_sample(feed_ws *w, dyn_err *err) {
   if (rc) return rc;
   double *d = w->s_trap, rest1 = w->path->u1 - w->path->u0;
   for (int i = 0; i < pad; i++) d[i] = 0.0;
-  sample_trapezoid(w, w->n_trap, d + pad);
+  sample_trapezoid(w, tn, w->n_trap, d + pad);
   for (int i = 0; i < pad; i++) d[pad + w->n_trap + i] = rest1;
   smooth(w, n_prev);
   return DYN_OK;

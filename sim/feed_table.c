@@ -12,15 +12,24 @@ static int path_error(double u, int rc, dyn_err *err) {
   return dyn_err_set(err, rc, "feed planning: path evaluation failed at u = %.9g (%s)", u, dyn_strstatus(rc));
 }
 
+/* The IK of a cutter location of the path at u, its failure prefixed with
+ * the path position. */
+static int cl_ik(const feed_ws *w, double u, const sim_cl *cl, const double *q_prev, double q[SIM_NAXES],
+                 dyn_err *err) {
+  int rc = sim_ik_cached(w->m, &w->kin, cl->tip, cl->axis, q_prev, q, err);
+  if (rc)
+    return dyn_err_prefix(err, "feed planning: path at u = %.9g (tip %.4f, %.4f, %.4f mm)", u, cl->tip.x * 1e3,
+                          cl->tip.y * 1e3, cl->tip.z * 1e3);
+  return DYN_OK;
+}
+
 int feed_point(const feed_ws *w, double u, const double *q_prev, double q[SIM_NAXES], sim_vec3 *tip,
                sim_vec3 *axis, dyn_err *err) {
   sim_cl cl;
   int rc = w->path->eval(w->path->ctx, u, &cl);
   if (rc) return path_error(u, rc, err);
-  rc = sim_ik_cached(w->m, &w->kin, cl.tip, cl.axis, q_prev, q, err);
-  if (rc)
-    return dyn_err_prefix(err, "feed planning: path at u = %.9g (tip %.4f, %.4f, %.4f mm)", u, cl.tip.x * 1e3,
-                          cl.tip.y * 1e3, cl.tip.z * 1e3);
+  rc = cl_ik(w, u, &cl, q_prev, q, err);
+  if (rc) return rc;
   if (tip) *tip = cl.tip;
   if (axis) *axis = cl.axis;
   return DYN_OK;
@@ -58,10 +67,11 @@ static int alloc_nodes(feed_ws *w, dyn_err *err) {
   double **one[] = {&w->speed, &w->vlim, &w->alim, &w->jlim, &w->vscale, &w->ascale,
                     &w->vl,    &w->al,   &w->v,    &w->scr1, &w->scr2};
   int fail = 0;
-  for (size_t i = 0; i < sizeof one / sizeof one[0]; i++) fail |= !(*one[i] = calloc(nn, sizeof(double)));
-  fail |= !(w->q = calloc(nn * SIM_NAXES, sizeof(double)));
-  fail |= !(w->tip = calloc(nn * 3, sizeof(double)));
-  for (int k = 0; k < 3; k++) fail |= !(w->d[k] = calloc(nn * SIM_NAXES, sizeof(double)));
+  /* not zeroed: every array is written before it is read */
+  for (size_t i = 0; i < sizeof one / sizeof one[0]; i++) fail |= !(*one[i] = malloc(nn * sizeof(double)));
+  fail |= !(w->q = malloc(nn * SIM_NAXES * sizeof(double)));
+  fail |= !(w->tip = malloc(nn * 3 * sizeof(double)));
+  for (int k = 0; k < 3; k++) fail |= !(w->d[k] = malloc(nn * SIM_NAXES * sizeof(double)));
   if (fail) return dyn_err_set(err, DYN_ENOMEM, "feed planning: out of memory for a %d-node path table", w->n);
   return DYN_OK;
 }
@@ -83,38 +93,69 @@ static void raw_derivs(const double *a, int stride, int c, int n, int i, double 
 #undef A
 }
 
+/* In place: a[i s] = max(a[(i-1) s], a[i s], a[(i+1) s]), i = 0..n. */
+static void nbr_max(double *a, int n, int stride) {
+  double prev = a[0];
+  for (int i = 0; i <= n; i++) {
+    double cur = a[(size_t)i * stride], mx = dmax(prev, cur);
+    if (i < n) mx = dmax(mx, a[(size_t)(i + 1) * stride]);
+    prev = cur;
+    a[(size_t)i * stride] = mx;
+  }
+}
+
 /* |derivatives| of every axis, and |tip'|, each the max over the node and its
- * two neighbours so that the limits also cover the space between nodes. */
+ * two neighbours so that the limits also cover the space between nodes. The
+ * interior nodes take the central differences directly; the two nodes at
+ * each end go through raw_derivs. */
 static void derivatives(feed_ws *w) {
   int n = w->n;
+  double h = w->h, h1 = 2 * h, h2 = h * h, h3 = 2 * h * h * h, r[3];
   for (int i = 0; i <= n; i++) {
-    double r[3];
+    int edge = i < 2 || i > n - 2;
+    const double *q = w->q + (size_t)i * SIM_NAXES;
     for (int ax = 0; ax < SIM_NAXES; ax++) {
-      raw_derivs(w->q, SIM_NAXES, ax, n, i, w->h, r);
-      for (int k = 0; k < 3; k++) w->d[k][(size_t)i * SIM_NAXES + ax] = fabs(r[k]);
+      size_t k = (size_t)i * SIM_NAXES + ax;
+      if (edge) {
+        raw_derivs(w->q, SIM_NAXES, ax, n, i, h, r);
+      } else {
+        const int s = SIM_NAXES;
+        r[0] = (q[ax + s] - q[ax - s]) / h1;
+        r[1] = (q[ax + s] - 2 * q[ax] + q[ax - s]) / h2;
+        r[2] = (q[ax + 2 * s] - 2 * q[ax + s] + 2 * q[ax - s] - q[ax - 2 * s]) / h3;
+      }
+      for (int d = 0; d < 3; d++) w->d[d][k] = fabs(r[d]);
     }
     double t[3];
     for (int c = 0; c < 3; c++) {
-      raw_derivs(w->tip, 3, c, n, i, w->h, r);
-      t[c] = r[0];
+      if (i == 0 || i == n) {
+        raw_derivs(w->tip, 3, c, n, i, h, r);
+        t[c] = r[0];
+      } else {
+        t[c] = (w->tip[3 * (size_t)(i + 1) + c] - w->tip[3 * (size_t)(i - 1) + c]) / h1;
+      }
     }
     w->speed[i] = sqrt(t[0] * t[0] + t[1] * t[1] + t[2] * t[2]);
   }
-  for (int k = 0; k < 3; k++)
-    for (int ax = 0; ax < SIM_NAXES; ax++) {
-      for (int i = 0; i <= n; i++) w->scr1[i] = w->d[k][(size_t)i * SIM_NAXES + ax];
-      for (int i = 0; i <= n; i++) {
-        double mx = w->scr1[i];
-        if (i > 0) mx = fmax(mx, w->scr1[i - 1]);
-        if (i < n) mx = fmax(mx, w->scr1[i + 1]);
-        w->d[k][(size_t)i * SIM_NAXES + ax] = mx;
-      }
-    }
-  memcpy(w->scr1, w->speed, ((size_t)n + 1) * sizeof(double));
-  for (int i = 0; i <= n; i++) {
-    if (i > 0) w->speed[i] = fmax(w->speed[i], w->scr1[i - 1]);
-    if (i < n) w->speed[i] = fmax(w->speed[i], w->scr1[i + 1]);
+  for (int d = 0; d < 3; d++)
+    for (int ax = 0; ax < SIM_NAXES; ax++) nbr_max(w->d[d] + ax, n, SIM_NAXES);
+  nbr_max(w->speed, n, 1);
+}
+
+/* The table nodes: CL and IK with continuity (q and tip). */
+static int table_scan(feed_ws *w, dyn_err *err) {
+  for (int i = 0; i <= w->n; i++) {
+    double u = i == w->n ? w->path->u1 : w->path->u0 + i * w->h;
+    sim_cl cl;
+    int rc = w->path->eval(w->path->ctx, u, &cl);
+    if (rc) return path_error(u, rc, err);
+    double *q = w->q + (size_t)i * SIM_NAXES;
+    if ((rc = cl_ik(w, u, &cl, i ? q - SIM_NAXES : NULL, q, err))) return rc;
+    w->tip[3 * (size_t)i] = cl.tip.x;
+    w->tip[3 * (size_t)i + 1] = cl.tip.y;
+    w->tip[3 * (size_t)i + 2] = cl.tip.z;
   }
+  return DYN_OK;
 }
 
 int feed_table_build(feed_ws *w, dyn_err *err) {
@@ -126,16 +167,8 @@ int feed_table_build(feed_ws *w, dyn_err *err) {
   double u0 = w->path->u0, u1 = w->path->u1;
   w->h = (u1 - u0) / w->n;
   w->tiny = 1e-12 * length / (u1 - u0);
-  for (int i = 0; i <= w->n; i++) {
-    double u = i == w->n ? u1 : u0 + i * w->h;
-    sim_vec3 tip;
-    double *q = w->q + (size_t)i * SIM_NAXES;
-    rc = feed_point(w, u, i ? q - SIM_NAXES : NULL, q, &tip, NULL, err);
-    if (rc) return rc;
-    w->tip[3 * (size_t)i] = tip.x;
-    w->tip[3 * (size_t)i + 1] = tip.y;
-    w->tip[3 * (size_t)i + 2] = tip.z;
-  }
+  rc = table_scan(w, err);
+  if (rc) return rc;
   derivatives(w);
   return DYN_OK;
 }
@@ -143,14 +176,17 @@ int feed_table_build(feed_ws *w, dyn_err *err) {
 /* Speed limit at node i: the feed, and per axis vmax on q' v, a share of
  * amax on q'' v^2 and a share of jmax on q''' v^3. */
 static double speed_limit(const feed_ws *w, int i) {
-  double v = w->feed / fmax(w->speed[i], w->tiny);
+  double v = w->feed / dmax(w->speed[i], w->tiny);
   for (int ax = 0; ax < SIM_NAXES; ax++) {
     const sim_axis *a = &w->m->axis[ax];
     size_t k = (size_t)i * SIM_NAXES + ax;
-    double d1 = fmax(w->d[0][k], w->tiny), d2 = w->d[1][k], d3 = w->d[2][k];
-    v = fmin(v, FEED_MARGIN_V * a->vmax / d1);
-    if (d2 > 0) v = fmin(v, sqrt(FEED_SHARE_A * FEED_MARGIN_AJ * a->amax / d2));
-    if (d3 > 0) v = fmin(v, cbrt(FEED_SHARE_J * FEED_MARGIN_AJ * a->jmax / d3));
+    double d1 = dmax(w->d[0][k], w->tiny), d2 = w->d[1][k], d3 = w->d[2][k];
+    v = dmin(v, FEED_MARGIN_V * a->vmax / d1);
+    if (d2 > 0) v = dmin(v, sqrt(FEED_SHARE_A * FEED_MARGIN_AJ * a->amax / d2));
+    /* the cube root (the costly one) only where it can bind: with x 1e-9
+     * above v^3, cbrt(x) (within an ulp) is above v and the min is v */
+    double x = d3 > 0 ? FEED_SHARE_J * FEED_MARGIN_AJ * a->jmax / d3 : DBL_MAX;
+    if (d3 > 0 && x < v * v * v * (1 + 1e-9)) v = dmin(v, cbrt(x));
   }
   return v;
 }
@@ -162,9 +198,9 @@ static double accel_limit(const feed_ws *w, int i, double v) {
   for (int ax = 0; ax < SIM_NAXES; ax++) {
     const sim_axis *a = &w->m->axis[ax];
     size_t k = (size_t)i * SIM_NAXES + ax;
-    double d1 = fmax(w->d[0][k], w->tiny), d2 = w->d[1][k];
-    acc = fmin(acc, (FEED_MARGIN_AJ * a->amax - d2 * v * v) / d1);
-    if (d2 > 0 && v > 0) acc = fmin(acc, FEED_SHARE_JC * FEED_MARGIN_AJ * a->jmax / (3 * d2 * v));
+    double d1 = dmax(w->d[0][k], w->tiny), d2 = w->d[1][k];
+    acc = dmin(acc, (FEED_MARGIN_AJ * a->amax - d2 * v * v) / d1);
+    if (d2 > 0 && v > 0) acc = dmin(acc, FEED_SHARE_JC * FEED_MARGIN_AJ * a->jmax / (3 * d2 * v));
   }
   return acc;
 }
@@ -175,8 +211,8 @@ static double jerk_limit(const feed_ws *w, int i, double v, double acc) {
   for (int ax = 0; ax < SIM_NAXES; ax++) {
     const sim_axis *a = &w->m->axis[ax];
     size_t k = (size_t)i * SIM_NAXES + ax;
-    double d1 = fmax(w->d[0][k], w->tiny), d2 = w->d[1][k], d3 = w->d[2][k];
-    jrk = fmin(jrk, (FEED_MARGIN_AJ * a->jmax - d3 * v * v * v - 3 * d2 * v * acc) / d1);
+    double d1 = dmax(w->d[0][k], w->tiny), d2 = w->d[1][k], d3 = w->d[2][k];
+    jrk = dmin(jrk, (FEED_MARGIN_AJ * a->jmax - d3 * v * v * v - 3 * d2 * v * acc) / d1);
   }
   return jrk;
 }

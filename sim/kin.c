@@ -204,8 +204,20 @@ void sim_fk_transforms(const sim_kinematics *k, const double q[SIM_NAXES], sim_v
 
 /* ---- inverse kinematics -------------------------------------------------- */
 
+/* round(x) (halves away from zero, the sign of zero kept) without the libm
+ * call: below 2^52 in magnitude the truncation and x - trunc(x) are exact. */
+static double round_fast(double x) {
+  if (!(fabs(x) < 4503599627370496.0)) return round(x);
+  double t = (double)(long long)x, r = x - t;
+  if (r >= 0.5)
+    t += 1.0;
+  else if (r <= -0.5)
+    t -= 1.0;
+  return copysign(t, x);
+}
+
 /* x shifted by a whole number of turns to lie nearest to ref. */
-static double nearest_turn(double x, double ref) { return x + 2.0 * M_PI * round((ref - x) / (2.0 * M_PI)); }
+static double nearest_turn(double x, double ref) { return x + 2.0 * M_PI * round_fast((ref - x) / (2.0 * M_PI)); }
 
 /* x in (-pi, pi]. */
 static double wrap_pi(double x) {
