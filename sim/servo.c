@@ -62,10 +62,11 @@ typedef struct axis_job {
   int rc;
 } axis_job;
 
+/* x - x is 0 for a finite value and NaN for inf or NaN: one test for all. */
 static int finite_state(const double *x, int n) {
-  for (int i = 0; i < n; i++)
-    if (!isfinite(x[i])) return 0;
-  return 1;
+  double z = 0;
+  for (int i = 0; i < n; i++) z += x[i] - x[i];
+  return z == 0;
 }
 
 /* Reversals of the saturated torque command: the last osc_reversals times. */
@@ -123,17 +124,21 @@ static int run_loop(axis_job *j, srv_plant *p, srv_ctrl *c, srv_cv *cv, srv_cycl
   const double *s = j->s;
   int n = j->act->n, ax = j->axis;
   double abs_b = sim_axis_is_rotary(ax) ? j->o->diverge_abs_rot : j->o->diverge_abs_lin;
-  double vmax = 0;
+  double dmax = 0, bound = j->o->diverge_factor * (0.0 / a->kv + a->backlash + a->backlash_comp) + abs_b;
   osc_track osc = {0, 0, {0}};
   for (int k = 0; k < n; k++) {
     if (!finite_state(x, p->n)) return diverged(j, p, k * c->Tp, NAN);
     j->act->q[k * SIM_NAXES + ax] = srv_load_pos(p, x);
     if (k == n - 1) break;
-    double v = fabs(s[k + 1] - s[k]) / c->Tp;
-    if (v > vmax) vmax = v;
+    /* the largest setpoint speed so far, max |ds| / Tp (division is monotonic: the
+     * same bits as the largest |ds / Tp|); the bound changes only with it */
+    double d = fabs(s[k + 1] - s[k]);
+    if (d > dmax) {
+      dmax = d;
+      bound = j->o->diverge_factor * (dmax / c->Tp / a->kv + a->backlash + a->backlash_comp) + abs_b;
+    }
     double e = srv_ctrl_position(c, s, 1, n, k, srv_meas_pos(p, x));
     if (fabs(e) > j->diag.max_follow_err) j->diag.max_follow_err = fabs(e);
-    double bound = j->o->diverge_factor * (vmax / a->kv + a->backlash + a->backlash_comp) + abs_b;
     if (!(fabs(e) <= bound)) return diverged(j, p, k * c->Tp, e);
     if (cy && srv_cycle_try(cy, p, c, k, x, region, &j->diag.max_torque)) {
       j->diag.steps += c->kps;
@@ -156,30 +161,85 @@ static int run_loop(axis_job *j, srv_plant *p, srv_ctrl *c, srv_cv *cv, srv_cycl
   return DYN_OK;
 }
 
+/* What an axis builds from its parameters alone: the plant with its cached
+ * mode maps and the combined cycle maps. Kept in a sim_servo_cache from one
+ * call to the next (the passes of one run) while the axis and the
+ * controller are the same bytes; everything in it is a function of these
+ * (the cycle maps' references decide only whether a check runs, never its
+ * outcome), so a kept slot gives the same bits as a fresh one. */
+typedef struct servo_slot {
+  int valid, have_cy;
+  sim_axis a;
+  sim_controller ctl;
+  srv_plant p;
+  srv_cycle cy;
+} servo_slot;
+
+struct sim_servo_cache {
+  servo_slot ax[SIM_NAXES];
+};
+
+static void slot_drop(servo_slot *s) {
+  if (s->have_cy) srv_cycle_free(&s->cy);
+  if (s->valid) srv_plant_free(&s->p);
+  s->valid = s->have_cy = 0;
+}
+
+int sim_servo_cache_create(sim_servo_cache **c, dyn_err *err) {
+  if (!c) return dyn_err_set(err, DYN_EINVAL, "servo: cache pointer must not be NULL");
+  *c = calloc(1, sizeof **c);
+  if (!*c) return dyn_err_set(err, DYN_ENOMEM, "servo: out of memory for the map cache");
+  return DYN_OK;
+}
+
+void sim_servo_cache_free(sim_servo_cache **c) {
+  if (!c || !*c) return;
+  for (int ax = 0; ax < SIM_NAXES; ax++) slot_drop(&(*c)->ax[ax]);
+  free(*c);
+  *c = NULL;
+}
+
+/* The slot of axis j: the cache's when it holds the same axis and
+ * controller (bytes compared, copied with memcpy), else built anew. */
+static int slot_get(axis_job *j, servo_slot *sl) {
+  const sim_axis *a = &j->m->axis[j->axis];
+  const sim_controller *ctl = &j->m->ctl;
+  if (sl->valid && (memcmp(&sl->a, a, sizeof *a) || memcmp(&sl->ctl, ctl, sizeof *ctl))) slot_drop(sl);
+  if (sl->valid) return DYN_OK;
+  int rc = srv_plant_init(&sl->p, a, j->axis, ctl->speedctrl_cycle, &j->err);
+  if (rc) return rc;
+  sl->valid = 1;
+  memcpy(&sl->a, a, sizeof *a);
+  memcpy(&sl->ctl, ctl, sizeof *ctl);
+  return DYN_OK;
+}
+
 static int run_axis(axis_job *j) {
   const sim_axis *a = &j->m->axis[j->axis];
   const double *s = j->s;
-  srv_plant p;
+  servo_slot local = {0}, *sl = j->o->cache ? &j->o->cache->ax[j->axis] : &local;
   srv_ctrl c;
   srv_cv *cv = NULL;
-  srv_cycle cy;
   double x[SRV_NMAX];
   int region[SRV_NELEM];
-  int rc = srv_plant_init(&p, a, j->axis, j->m->ctl.speedctrl_cycle, &j->err);
+  int rc = slot_get(j, sl);
   if (rc) return rc;
+  srv_plant *p = &sl->p;
   int dir0 = srv_first_dir(s, 1, j->act->n);
-  rc = srv_ctrl_init(&c, a, &j->m->ctl, p.motor_per_load, dir0, sim_axis_names[j->axis], &j->err);
+  rc = srv_ctrl_init(&c, a, &j->m->ctl, p->motor_per_load, dir0, sim_axis_names[j->axis], &j->err);
   if (!rc) {
-    srv_equilibrium(&p, s[0], dir0, a->backlash_comp, x, region);
+    srv_equilibrium(p, s[0], dir0, a->backlash_comp, x, region);
     if (j->o->integrator == SIM_SERVO_CVODES)
-      rc = srv_cv_create(&cv, &p, x, 0.0, j->o->cv_rtol, j->o->cv_atol, j->o->cv_max_steps, &j->err);
+      rc = srv_cv_create(&cv, p, x, 0.0, j->o->cv_rtol, j->o->cv_atol, j->o->cv_max_steps, &j->err);
   }
   int use_cy = !rc && !cv && !j->o->substeps_only;
-  if (use_cy) rc = srv_cycle_init(&cy, &p, &c, &j->err);
-  if (!rc) rc = run_loop(j, &p, &c, cv, use_cy ? &cy : NULL, x, region);
-  if (use_cy) srv_cycle_free(&cy);
+  if (use_cy && !sl->have_cy) {
+    rc = srv_cycle_init(&sl->cy, p, &c, &j->err);
+    sl->have_cy = !rc;
+  }
+  if (!rc) rc = run_loop(j, p, &c, cv, use_cy ? &sl->cy : NULL, x, region);
   srv_cv_free(&cv);
-  srv_plant_free(&p);
+  if (sl == &local) slot_drop(&local);
   return rc;
 }
 

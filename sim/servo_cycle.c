@@ -20,7 +20,11 @@
  * |zeta - zeta_r| (positions taken relative to a rigid motion, along which
  * nothing changes), plus the rounding of both evaluations. When that is
  * below each quantity's distance to its limit at the reference, the row-by-row
- * check would pass too; otherwise it is made (and becomes the reference). */
+ * check would pass too; otherwise it is made (and becomes the reference).
+ * The elements and the torque have references of their own: the torque's
+ * limit is the lower of the torque limit and the largest |u| so far (below
+ * it the rows would change nothing), which is close to the command during
+ * accelerations, so its reference is refreshed far more often. */
 #include "servo_impl.h"
 
 #include <math.h>
@@ -59,7 +63,7 @@ static void elem_setup(srv_cycle *cy, const srv_plant *p, int q) {
   double lo, hi;
   if (e < p->nfric) {
     cy->vb1[q] = 2 * p->fric[e].body + 1;
-    cy->vb2[q] = -1;
+    cy->vb2[q] = SRV_CPAD - 1; /* the zero padding of the cycle state */
     cy->va1[q] = 1.0;
   } else {
     const srv_trans *t = &p->trans[e - p->nfric];
@@ -76,14 +80,21 @@ static void elem_setup(srv_cycle *cy, const srv_plant *p, int q) {
   cy->chi[q][2] = INFINITY;
 }
 
-/* Offsets of the parts of one mode's block. */
+/* Offsets of the parts of one mode's block: map rows (x and S), torque
+ * rows, element rows, element bound rows (column by column), the torque's
+ * bound row, raw |coefficient| rows (nsw elements, then the torque), the
+ * elements' reference (zeta_r, nsw distances, a flag) and the torque's
+ * (zeta_u, the bound on |u_i| there, a flag). */
 static void layout(srv_cycle *cy) {
   size_t N = (size_t)cy->N;
-  cy->off_e = (size_t)pad4(cy->n + 1 + cy->kps) * N;
+  cy->off_u = (size_t)pad4(cy->n + 1) * N;
+  cy->off_e = cy->off_u + (size_t)pad4(cy->kps) * N;
   cy->off_b = cy->off_e + (size_t)pad4(cy->kps * cy->nsw) * N;
-  cy->off_a = cy->off_b + (size_t)pad4(cy->nsw) * N;
-  cy->off_ref = cy->off_a + (size_t)cy->nsw * N;
-  cy->per_mode = cy->off_ref + N + (size_t)cy->nsw + 1;
+  cy->off_bu = cy->off_b + (size_t)pad4(cy->nsw) * N;
+  cy->off_a = cy->off_bu + SRV_CPAD;
+  cy->off_ref = cy->off_a + (size_t)(cy->nsw + 1) * N;
+  cy->off_refu = cy->off_ref + SRV_CPAD + 4 + 1;
+  cy->per_mode = cy->off_refu + SRV_CPAD + 2;
 }
 
 int srv_cycle_init(srv_cycle *cy, const srv_plant *p, const srv_ctrl *c, dyn_err *err) {
@@ -105,7 +116,10 @@ int srv_cycle_init(srv_cycle *cy, const srv_plant *p, const srv_ctrl *c, dyn_err
     for (int r = 0; r < 3; r++) inner_bounds(p, cy->sw[q], r, &cy->lo[q][r], &cy->hi[q][r]);
   }
   rigid_motion(p, cy->t);
-  if (c->kps > SRV_KPS_MAX) return DYN_OK; /* too long a cycle: sub-steps only */
+  memcpy(cy->tr, cy->t, sizeof cy->t);
+  cy->tr[0] = 0.0; /* |dzeta - dzeta_0 t| with the rigid part |dzeta_0| itself in slot 0 */
+  /* too long a cycle, or more switching elements than the bound's block of 4: sub-steps only */
+  if (c->kps > SRV_KPS_MAX || cy->nsw > 4) return DYN_OK;
   layout(cy);
   size_t build = (size_t)(cy->n + 1) * cy->N + (size_t)cy->kps * cy->nchk * cy->N;
   /* Only the modes the motion visits are built (a handful): a pool of
@@ -218,8 +232,8 @@ typedef double v4d __attribute__((vector_size(32)));
  * (At[j * R4 + r] = A[r][j]), 4 rows at a time. Cloned for AVX2: lane-wise
  * multiplies and adds in the same order as the plain version (no FMA, ISO C
  * contracts nothing), so the result is bit-identical on every machine. */
-__attribute__((target_clones("avx2", "default"))) static void mat_vec_t(const double *At, int R4, int N, const double *z,
-                                                                        double *y) {
+static inline __attribute__((always_inline)) void mat_vec_body(const double *At, int R4, int N, const double *z,
+                                                               double *y) {
   int b = 0;
   for (; b + 8 <= R4; b += 8) { /* two independent chains hide the add latency */
     v4d a0 = {0, 0, 0, 0}, a1 = a0, c0, c1;
@@ -242,22 +256,35 @@ __attribute__((target_clones("avx2", "default"))) static void mat_vec_t(const do
   }
 }
 
+/* The cycle states of the linear (N = 9) and the rotary axes (N = 11) get
+ * their own copies with the column loop unrolled (the same operations). */
+__attribute__((target_clones("avx2", "default"))) static void mat_vec_t(const double *At, int R4, int N, const double *z,
+                                                                        double *y) {
+  if (N == 9)
+    mat_vec_body(At, R4, 9, z, y);
+  else if (N == 11)
+    mat_vec_body(At, R4, 11, z, y);
+  else
+    mat_vec_body(At, R4, N, z, y);
+}
+
 /* Rounding allowance of one dot product of at most SRV_CMAX terms (far above
  * gamma_N = N u), and the relative safety of the bound comparisons. */
 #define ROUND_G 1e-13
 #define SAFETY 1e-12
 
-/* Bound row of switching element q (its built rows chk + (i nchk + 1 + q) N,
- * i = 0..kps-1): a[j] = max_i |c_ij|; b[j] = a[j] (1 + G) for j > 0 (the
- * change along |dzeta| and the rounding on it) and b[0] bounds |c_i . t|
- * (the change along the rigid motion, computed with its rounding) plus the
+/* Bound row of the checked quantity in row o of each sub-step's check rows
+ * (o = 0 the torque, 1 + q element q; rows chk + (i nchk + o) N, i =
+ * 0..kps-1): a[j] = max_i |c_ij|; b[j] = a[j] (1 + G) for j > 0 (the change
+ * along |dzeta| and the rounding on it) and b[0] bounds |c_i . t| (the
+ * change along the rigid motion, computed with its rounding) plus the
  * rounding on the rigid part. */
-static void bound_row(const srv_cycle *cy, const double *chk, int q, double *a, double *b) {
+static void bound_row(const srv_cycle *cy, const double *chk, int o, double *a, double *b) {
   int N = cy->N;
   double tmax = 0, at = 0;
   for (int j = 0; j < N; j++) a[j] = 0;
   for (int i = 0; i < cy->kps; i++) {
-    const double *c = chk + (size_t)(i * cy->nchk + 1 + q) * N;
+    const double *c = chk + (size_t)(i * cy->nchk + o) * N;
     double ct = 0, act = 0;
     for (int j = 0; j < N; j++) {
       a[j] = fmax(a[j], fabs(c[j]));
@@ -274,19 +301,22 @@ static void bound_row(const srv_cycle *cy, const double *chk, int q, double *a, 
 }
 
 /* Splits the built rows w of a mode (map, then per sub-step torque and
- * element rows) into its block: map and torque rows together, element rows,
- * bound rows (all column by column), raw |coefficient| rows; no reference. */
+ * element rows) into its block: map rows, torque rows, element rows, bound
+ * rows (all column by column), raw |coefficient| rows; no reference. */
 static void store_mode(const srv_cycle *cy, const double *w, double *blk) {
   int n = cy->n, N = cy->N, kps = cy->kps, nsw = cy->nsw, m = n + 1;
   const double *chk = w + (size_t)m * N;
-  double b[SRV_NELEM * SRV_CMAX], mu[(SRV_NMAX + 1 + SRV_KPS_MAX) * SRV_CMAX];
-  memcpy(mu, w, sizeof(double) * m * N);
-  for (int i = 0; i < kps; i++) memcpy(mu + (size_t)(m + i) * N, chk + (size_t)i * cy->nchk * N, sizeof(double) * N);
-  store_t(mu, 0, 1, 1, m + kps, N, blk);
+  double b[(SRV_NELEM + 1) * SRV_CMAX];
+  store_t(w, 0, 1, 1, m, N, blk);
+  store_t(chk, 0, cy->nchk, 1, kps, N, blk + cy->off_u);
   store_t(chk, 1, cy->nchk, nsw, kps * nsw, N, blk + cy->off_e);
-  for (int q = 0; q < nsw; q++) bound_row(cy, chk, q, blk + cy->off_a + (size_t)q * N, b + q * N);
+  for (int q = 0; q <= nsw; q++)
+    bound_row(cy, chk, q < nsw ? 1 + q : 0, blk + cy->off_a + (size_t)q * N, b + q * N);
   store_t(b, 0, 1, 1, nsw, N, blk + cy->off_b);
-  blk[cy->off_ref + N + nsw] = 0.0;
+  memcpy(blk + cy->off_bu, b + nsw * N, sizeof(double) * N);
+  for (int q = nsw; q < 4; q++) blk[cy->off_ref + SRV_CPAD + q] = INFINITY; /* lanes without an element */
+  blk[cy->off_ref + SRV_CPAD + 4] = 0.0;
+  blk[cy->off_refu + SRV_CPAD + 1] = 0.0;
 }
 
 /* The block of mode idx, built on first use (into a free slot, or the
@@ -320,6 +350,29 @@ static int torque_ok(const srv_cycle *cy, const double *u, double *um) {
   return ok;
 }
 
+/* Rounding on the reference part of a checked row: 2 G sum_j a_j |z_j|
+ * (this evaluation and a later one). */
+static double ref_rounding(const double *a, const double *z, int N) {
+  double az = 0;
+  for (int j = 0; j < N; j++) az += a[j] * fabs(z[j]);
+  return 2.0 * ROUND_G * az;
+}
+
+/* Torque rows at z: 1 if no command saturates; *um the largest |u_i|. When
+ * none does, z becomes the mode's torque reference with the bound um (plus
+ * the rounding) on every |u_i| there. */
+static int torque_exact(srv_cycle *cy, double *blk, const double *z, double *um) {
+  int N = cy->N;
+  double u[SRV_KPS_MAX], *ref = blk + cy->off_refu;
+  mat_vec_t(blk + cy->off_u, pad4(cy->kps), N, z, u);
+  cy->exact_u++;
+  if (!torque_ok(cy, u, um)) return 0;
+  ref[SRV_CPAD] = (*um + ref_rounding(blk + cy->off_a + (size_t)cy->nsw * N, z, N)) * (1.0 + SAFETY);
+  memcpy(ref, z, sizeof(double) * N);
+  ref[SRV_CPAD + 1] = 1.0;
+  return 1;
+}
+
 /* Element rows at z, branch-free (NaN fails every comparison): 1 if every
  * element stays inside its shrunk region at the end of every sub-step;
  * dist[q] the smallest distance of element q to its limits. */
@@ -342,47 +395,93 @@ static int elems_exact(const srv_cycle *cy, const double *blk, const double *z, 
 }
 
 /* Makes z (elements just checked row by row) the reference of its mode:
- * each element's distance to its limits less the rounding of this and of a
- * later evaluation on the reference part (2 G sum_j a_qj |z_j|). */
+ * each element's distance to its limits less the rounding. */
 static void set_reference(const srv_cycle *cy, double *blk, const double *z, const double *dist) {
   int N = cy->N;
   double *ref = blk + cy->off_ref;
-  for (int q = 0; q < cy->nsw; q++) {
-    const double *a = blk + cy->off_a + (size_t)q * N;
-    double az = 0;
-    for (int j = 0; j < N; j++) az += a[j] * fabs(z[j]);
-    ref[N + q] = (dist[q] - 2.0 * ROUND_G * az) * (1.0 - SAFETY);
-  }
+  for (int q = 0; q < cy->nsw; q++)
+    ref[SRV_CPAD + q] = (dist[q] - ref_rounding(blk + cy->off_a + (size_t)q * N, z, N)) * (1.0 - SAFETY);
   memcpy(ref, z, sizeof(double) * N);
-  ref[N + cy->nsw] = 1.0;
+  ref[SRV_CPAD + 4] = 1.0;
 }
 
-/* Bound check of the elements at z against the mode's reference r: the
- * change of every element row is at most b_q . |z - r| (positions relative
- * to the rigid motion t, the rigid part |z_0 - r_0| in slot 0). 1 if every
- * element is then certainly inside its shrunk region at the end of every
- * sub-step (the row-by-row check would pass); 0 when that is not certain or
- * there is no reference. */
-static int elems_bounded(const srv_cycle *cy, const double *blk, const double *z) {
-  int N = cy->N, ok = 1;
-  const double *ref = blk + cy->off_ref;
-  double a[SRV_CMAX], bq[SRV_NELEM + 3];
-  if (ref[N + cy->nsw] == 0) return 0;
-  double d0 = z[0] - ref[0];
-  a[0] = fabs(d0);
-  for (int j = 1; j < N; j++) a[j] = fabs((z[j] - ref[j]) - d0 * cy->t[j]);
-  mat_vec_t(blk + cy->off_b, pad4(cy->nsw), N, a, bq);
-  for (int q = 0; q < cy->nsw; q++) ok &= bq[q] * (1.0 + SAFETY) < ref[N + q];
-  return ok;
+typedef unsigned long long v4u __attribute__((vector_size(32)));
+
+/* An unaligned load of 4 doubles (a macro: a function returning a 32-byte
+ * vector would change the ABI of the non-AVX clone). */
+#define LOAD4(v, p) memcpy(&(v), (p), sizeof(v))
+
+/* The sums of both bound checks: be[0..3] = b_q . |z - z_r| (the element
+ * bound rows Bt, 4 stored column by column; padding rows zero) and *bu =
+ * b_u . |z - z_u| (the torque bound row), with |z - r| taken relative to
+ * the rigid motion (tr: t with the rigid part |z_0 - r_0| in slot 0). All
+ * vectors hold SRV_CPAD values, zero beyond N. The summation order is free:
+ * the bounds carry their own rounding allowance. */
+static inline __attribute__((always_inline)) int bound_body(const double *Bt, const double *dlim, const double *b_u,
+                                                                         const double *zr, const double *zu,
+                                                                         const double *z, const double *tr, int N,
+                                                                         double *bu) {
+  const v4u mag = {~0ULL >> 1, ~0ULL >> 1, ~0ULL >> 1, ~0ULL >> 1};
+  double ar[SRV_CPAD];
+  v4d su = {0, 0, 0, 0};
+  double d0r = z[0] - zr[0], d0u = z[0] - zu[0];
+  for (int c = 0; c < SRV_CPAD; c += 4) {
+    v4d zc, tc, rc, uc, bc;
+    LOAD4(zc, z + c);
+    LOAD4(tc, tr + c);
+    LOAD4(rc, zr + c);
+    LOAD4(uc, zu + c);
+    LOAD4(bc, b_u + c);
+    v4d dr = (zc - rc) - d0r * tc, du = (zc - uc) - d0u * tc;
+    dr = (v4d)((v4u)dr & mag);
+    du = (v4d)((v4u)du & mag);
+    memcpy(ar + c, &dr, sizeof dr);
+    su += bc * du;
+  }
+  *bu = (su[0] + su[1]) + (su[2] + su[3]);
+  v4d se = {0, 0, 0, 0}, col, lim;
+  for (int j = 0; j < N; j++) {
+    LOAD4(col, Bt + (size_t)j * 4);
+    se += col * ar[j];
+  }
+  LOAD4(lim, dlim);
+  v4u in = (v4u)(se * (1.0 + SAFETY) < lim); /* lanes beyond nsw: limit +inf, 0 < inf */
+  return (in[0] & in[1] & in[2] & in[3]) != 0;
 }
 
-/* Is x inside the closed region of every switching element (as
- * srv_elem_inside decides; NaN is outside)? */
-static int start_inside(const srv_cycle *cy, const double *x, const int *region) {
+__attribute__((target_clones("avx2", "default"))) static int bound_sums(const double *Bt, const double *dlim,
+                                                                        const double *b_u, const double *zr,
+                                                                        const double *zu, const double *z,
+                                                                        const double *tr, int N, double *bu) {
+  if (N == 9) return bound_body(Bt, dlim, b_u, zr, zu, z, tr, 9, bu);
+  if (N == 11) return bound_body(Bt, dlim, b_u, zr, zu, z, tr, 11, bu);
+  return bound_body(Bt, dlim, b_u, zr, zu, z, tr, N, bu);
+}
+
+/* Bound checks against the mode's references: the change of every checked
+ * row is at most its bound row times |z - reference| (positions relative to
+ * the rigid motion). Bit 1: every element is then certainly inside its
+ * shrunk region at the end of every sub-step (the row-by-row check would
+ * pass); bit 2: every |u_i| is certainly below ulim. A part without a
+ * reference is not certain. */
+static int bounded(const srv_cycle *cy, const double *blk, const double *z, double ulim) {
+  int N = cy->N;
+  const double *ref = blk + cy->off_ref, *refu = blk + cy->off_refu;
+  double bu;
+  int ok = bound_sums(blk + cy->off_b, ref + SRV_CPAD, blk + cy->off_bu, ref, refu, z, cy->tr, N, &bu);
+  ok &= ref[SRV_CPAD + 4] != 0;
+  return ok | (refu[SRV_CPAD + 1] != 0 && refu[SRV_CPAD] + bu * (1.0 + SAFETY) < ulim) << 1;
+}
+
+/* Is the state in the cycle state z inside the closed region of every
+ * switching element (as srv_elem_inside decides; NaN is outside)? A
+ * friction element reads z[SRV_CPAD - 1], which is zero, as its second
+ * term (x - 0 = x, the same value). */
+static int start_inside(const srv_cycle *cy, const double *z, const int *region) {
   int ok = 1;
   for (int q = 0; q < cy->nsw; q++) {
     int r = region[cy->sw[q]];
-    double v = cy->vb2[q] < 0 ? x[cy->vb1[q]] : cy->va1[q] * x[cy->vb1[q]] - x[cy->vb2[q]];
+    double v = cy->va1[q] * z[cy->vb1[q]] - z[cy->vb2[q]];
     ok &= (v >= cy->clo[q][r]) & (v <= cy->chi[q][r]);
   }
   return ok;
@@ -402,32 +501,48 @@ static void cycle_state(const srv_cycle *cy, const srv_ctrl *c, long k, const do
     wB = c->ring[r];
     wA = cy->d == 0 ? wB : (m >= 1 ? c->ring[r == 0 ? c->ring_n - 1 : r - 1] : 0.0);
   }
-  memcpy(z, x, sizeof(double) * n);
+  if (n == 5) /* constant sizes: inlined copies */
+    memcpy(z, x, sizeof(double) * 5);
+  else if (n == 7)
+    memcpy(z, x, sizeof(double) * 7);
+  else
+    memcpy(z, x, sizeof(double) * n);
   z[n] = c->S;
   z[n + 1] = wA;
   z[n + 2] = wB;
   z[n + 3] = 1.0;
+  for (int j = n + 4; j < SRV_CPAD; j++) z[j] = 0.0;
 }
 
-/* One product gives the new state, the new integral and every torque
- * command; the elements are checked by the bound when it is conclusive,
- * else row by row (and z becomes the mode's reference). */
+/* One product gives the new state and the new integral. The elements and
+ * the torque commands are checked by the bound when it is conclusive, else
+ * row by row (and z becomes the reference of what was evaluated). The
+ * torque bound is tested against the lower of the limit and *max_torque:
+ * below both, no command clamps and the largest |u_i| would not raise
+ * *max_torque, so the rows are not needed. */
 int srv_cycle_try(srv_cycle *cy, srv_plant *p, srv_ctrl *c, long k, double *x, const int *region,
                   double *max_torque) {
   if (!cy->enabled) return 0;
   int n = cy->n;
-  double z[SRV_CMAX], y[SRV_NMAX + 4 + SRV_KPS_MAX], dist[SRV_NELEM], um;
-  if (!start_inside(cy, x, region)) return 0;
-  double *blk = mode_block(cy, p, region, srv_mode_index(p, region));
+  double z[SRV_CPAD], y[SRV_NMAX + 4], dist[SRV_NELEM], um = -1;
   cycle_state(cy, c, k, x, z);
-  mat_vec_t(blk, pad4(n + 1 + cy->kps), cy->N, z, y);
-  if (!torque_ok(cy, y + n + 1, &um)) return 0;
-  if (!elems_bounded(cy, blk, z)) {
+  if (!start_inside(cy, z, region)) return 0;
+  double *blk = mode_block(cy, p, region, srv_mode_index(p, region));
+  double ulim = *max_torque < cy->umax ? *max_torque : cy->umax;
+  int b = bounded(cy, blk, z, ulim);
+  if (!(b & 2) && !torque_exact(cy, blk, z, &um)) return 0;
+  if (!(b & 1)) {
     if (!elems_exact(cy, blk, z, region, dist)) return 0;
     set_reference(cy, blk, z, dist);
     cy->exact++;
   }
-  memcpy(x, y, sizeof(double) * n);
+  mat_vec_t(blk, pad4(n + 1), cy->N, z, y);
+  if (n == 5)
+    memcpy(x, y, sizeof(double) * 5);
+  else if (n == 7)
+    memcpy(x, y, sizeof(double) * 7);
+  else
+    memcpy(x, y, sizeof(double) * n);
   c->S = y[n];
   if (um > *max_torque) *max_torque = um;
   cy->used++;

@@ -9,13 +9,54 @@
 
 #define ZZ (SRV_ZMAX * SRV_ZMAX)
 
-static void matmul(const double *A, const double *B, int n, double *C) {
-  for (int i = 0; i < n; i++)
+/* The augmented matrices of the plant are [A B c; 0 0 0]: their last rows
+ * are zero, and the rows below m of every power of them are zero, of every
+ * exponential [0 I]. The products below skip the terms that are exactly
+ * zero there. That gives the same bits as the full product: a skipped term
+ * is +-0 (a finite entry times 0), adding +-0 to a sum leaves it as it is,
+ * and a sum that starts at +0 never becomes -0 (round to nearest). */
+
+/* C = A B for A, B (n x n) whose rows m..n-1 are zero (so are C's). */
+static void matmul_z(const double *A, const double *B, int n, int m, double *C) {
+  for (int i = 0; i < m; i++)
     for (int j = 0; j < n; j++) {
       double s = 0;
-      for (int k = 0; k < n; k++) s += A[i * n + k] * B[k * n + j];
+      for (int k = 0; k < m; k++) s += A[i * n + k] * B[k * n + j];
       C[i * n + j] = s;
     }
+  memset(C + m * n, 0, sizeof(double) * (n - m) * n);
+}
+
+/* C = E E for E (n x n) whose rows m..n-1 are those of the identity (so are
+ * C's): the terms k >= m are E[i][k] delta_kj, only k = j is not zero. */
+static void square_i(const double *E, int n, int m, double *C) {
+  for (int i = 0; i < m; i++)
+    for (int j = 0; j < n; j++) {
+      double s = 0;
+      for (int k = 0; k < m; k++) s += E[i * n + k] * E[k * n + j];
+      if (j >= m) s += E[i * n + j];
+      C[i * n + j] = s;
+    }
+  memcpy(C + m * n, E + m * n, sizeof(double) * (n - m) * n);
+}
+
+/* Rows of A above its trailing zero rows. */
+static int nonzero_rows(const double *A, int n) {
+  int m = n;
+  while (m > 0) {
+    for (int j = 0; j < n; j++)
+      if (A[(m - 1) * n + j] != 0) return m;
+    m--;
+  }
+  return 0;
+}
+
+/* Are rows m..n-1 of E exactly those of the identity? */
+static int identity_below(const double *E, int n, int m) {
+  for (int i = m; i < n; i++)
+    for (int j = 0; j < n; j++)
+      if (E[i * n + j] != (i == j ? 1.0 : 0.0)) return 0;
+  return 1;
 }
 
 static double norm_inf(const double *A, int n) {
@@ -67,8 +108,11 @@ static int squarings(const double *A, int n, double t) {
   return nrm > 0.5 ? (int)ceil(log2(nrm / 0.5)) : 0;
 }
 
-/* The (6,6) Pade approximant of expm(A t 2^-s) into E. */
-static void pade(const double *A, int n, double t, int s, double *E) {
+/* The (6,6) Pade approximant of expm(A t 2^-s) into E; returns the rows m
+ * above A's trailing zero rows, below which E is the identity when the
+ * solve keeps them (it does: their pivots are 1 and nothing is eliminated
+ * into them; checked by the caller). */
+static int pade(const double *A, int n, double t, int s, double *E) {
   double As[ZZ], X[ZZ], T[ZZ], Dm[ZZ];
   int nn = n * n;
   for (int i = 0; i < nn; i++) As[i] = A[i] * t;
@@ -79,6 +123,7 @@ static void pade(const double *A, int n, double t, int s, double *E) {
   memset(E, 0, sizeof(double) * nn);
   memset(Dm, 0, sizeof(double) * nn);
   for (int i = 0; i < n; i++) E[i * n + i] = Dm[i * n + i] = 1.0;
+  int m = nonzero_rows(As, n);
   memcpy(X, As, sizeof(double) * nn);
   for (int i = 0; i < nn; i++) {
     E[i] += c * X[i];
@@ -86,7 +131,7 @@ static void pade(const double *A, int n, double t, int s, double *E) {
   }
   for (int k = 2; k <= q; k++) {
     c = c * (q - k + 1) / (k * (2.0 * q - k + 1));
-    matmul(As, X, n, T);
+    matmul_z(As, X, n, m, T);
     memcpy(X, T, sizeof(double) * nn);
     double sg = (k % 2 == 0) ? 1.0 : -1.0;
     for (int i = 0; i < nn; i++) {
@@ -95,24 +140,29 @@ static void pade(const double *A, int n, double t, int s, double *E) {
     }
   }
   solve(Dm, E, n);
+  return m;
 }
 
 void srv_expm(const double *A, int n, double t, double *E) {
   double Nm[ZZ], T[ZZ];
   int nn = n * n, s = squarings(A, n, t);
-  pade(A, n, t, s, Nm);
+  int m = pade(A, n, t, s, Nm);
+  if (!identity_below(Nm, n, m)) m = n;
   for (int k = 0; k < s; k++) {
-    matmul(Nm, Nm, n, T);
+    square_i(Nm, n, m, T);
     memcpy(Nm, T, sizeof(double) * nn);
   }
   memcpy(E, Nm, sizeof(double) * nn);
 }
 
+int srv_expm_squarings(const double *A, int n, double t) { return squarings(A, n, t); }
+
 int srv_expm_levels(const double *A, int n, double t, int smax, double *L) {
   int nn = n * n, s = squarings(A, n, t);
   if (s > smax) return -1;
   /* the same operations as srv_expm, every intermediate square kept */
-  pade(A, n, t, s, L + (size_t)s * nn);
-  for (int j = s - 1; j >= 0; j--) matmul(L + (size_t)(j + 1) * nn, L + (size_t)(j + 1) * nn, n, L + (size_t)j * nn);
+  int m = pade(A, n, t, s, L + (size_t)s * nn);
+  if (!identity_below(L + (size_t)s * nn, n, m)) m = n;
+  for (int j = s - 1; j >= 0; j--) square_i(L + (size_t)(j + 1) * nn, n, m, L + (size_t)j * nn);
   return s;
 }

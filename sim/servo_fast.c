@@ -20,6 +20,7 @@
 #define SCAN_POINTS (SRV_QUARTERS + 1)
 #define MEMO 8 /* states kept per stretch */
 #define TAYLOR_MAX 60 /* terms of the series used to locate a crossing */
+#define QMAP (SRV_NMAX * SRV_ZMAX) /* doubles per scan-point map */
 
 /* Upper / lower bound of region r of element e (closed regions). */
 static void region_bounds(const srv_plant *p, int e, int r, double *lo, double *hi) {
@@ -190,15 +191,28 @@ static void state_at(span *s, double t, double *x) {
 }
 
 /* Maps to the scan points of a whole step in the stretch's mode (cached by
- * mode; the same times and matrix as state_at would use, so the same bits). */
+ * mode; the same times and matrix as state_at would use, so the same bits).
+ * The quarter and the half step are squaring levels 2 and 1 of the step
+ * (srv_expm_squarings decides, they are then srv_expm's result bit for
+ * bit): only the three-quarter point takes a matrix exponential of its own. */
 static const double *scan_maps(span *s) {
   srv_plant *p = s->p;
-  int idx = srv_mode_index(p, s->region), slot = idx % SRV_QSLOTS;
+  int idx = srv_mode_index(p, s->region), slot = idx % SRV_QSLOTS, w = p->n + 2;
+  double *Q = p->qmaps + (size_t)slot * SRV_QUARTERS * QMAP;
   if (p->qkey[slot] != idx + 1) {
-    for (int i = 1; i < SCAN_POINTS; i++) map_at(p, s->M, p->h_cache * i / SCAN_POINTS, p->qmap[slot][i - 1]);
+    int J;
+    const double *L = levels(s, &J);
+    for (int i = 1; i < SCAN_POINTS; i++) {
+      double t = p->h_cache * i / SCAN_POINTS;
+      int j = SCAN_POINTS == 4 ? (i == 1 ? 2 : (i == 2 ? 1 : 0)) : 0;
+      if (j > 0 && J >= j && srv_expm_squarings(s->M, w, t) == J - j)
+        memcpy(Q + (size_t)(i - 1) * QMAP, L + (size_t)j * w * w, sizeof(double) * p->n * w);
+      else
+        map_at(p, s->M, t, Q + (size_t)(i - 1) * QMAP);
+    }
     p->qkey[slot] = idx + 1;
   }
-  return p->qmap[slot][0];
+  return Q;
 }
 
 /* g(t) = side * (value_e(x(t)) - thr): <= 0 inside, > 0 past the crossing. */

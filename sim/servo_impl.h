@@ -24,7 +24,7 @@
 #define SRV_NELEM 5                /* <= 3 friction + 2 transmissions */
 #define SRV_OSC_MAX 64             /* largest osc_reversals */
 #define SRV_QUARTERS 3             /* inner scan points of a step with a switch */
-#define SRV_QSLOTS 16              /* modes with cached scan-point maps */
+#define SRV_QSLOTS 64              /* modes with cached scan-point maps and squaring levels */
 #define SRV_TLEV_MAX 30            /* squaring levels kept per mode (||M h|| up to 2^29) */
 
 typedef struct srv_fric {
@@ -60,7 +60,8 @@ typedef struct srv_plant {
    * index + 1, 0 empty): a switch in a whole step is searched without a new
    * matrix exponential. Zeroed by srv_plant_init. */
   int qkey[SRV_QSLOTS];
-  double qmap[SRV_QSLOTS][SRV_QUARTERS][SRV_NMAX * SRV_ZMAX];
+  double *qmaps;          /* SRV_QSLOTS x SRV_QUARTERS maps of SRV_NMAX x SRV_ZMAX (heap: only the
+                           * slots used are touched) */
   /* The squaring levels expm(M h_cache 2^-j), j = 0..tlev, of recently
    * switching modes (slot = mode index mod SRV_QSLOTS, tkey = index + 1, 0
    * empty; tlev -1: more than SRV_TLEV_MAX levels, not used): a state at any
@@ -76,7 +77,12 @@ typedef struct srv_plant {
 int srv_plant_init(srv_plant *p, const sim_axis *a, int axis, double h, dyn_err *err);
 void srv_plant_free(srv_plant *p);
 
-int srv_mode_index(const srv_plant *p, const int *region);
+/* The index of mode `region` (0 .. nmodes-1; inline: taken once per cycle). */
+static inline int srv_mode_index(const srv_plant *p, const int *region) {
+  int idx = 0;
+  for (int e = p->nelem - 1; e >= 0; e--) idx = 3 * idx + region[e];
+  return idx;
+}
 
 /* Augmented matrix M (row-major, (n+2)x(n+2)) of the mode `region`. */
 void srv_system(const srv_plant *p, const int *region, double *M);
@@ -89,8 +95,10 @@ void srv_elem_bounds(const srv_plant *p, int e, double *lo, double *hi);
 int srv_elem_inside(const srv_plant *p, int e, int region, const double *x);
 
 /* Load position and measured position (load units) of state x. */
-double srv_load_pos(const srv_plant *p, const double *x);
-double srv_meas_pos(const srv_plant *p, const double *x);
+static inline double srv_load_pos(const srv_plant *p, const double *x) { return x[2 * (p->nbody - 1)]; }
+static inline double srv_meas_pos(const srv_plant *p, const double *x) {
+  return p->encoder == SIM_ENC_MOTOR ? x[0] / p->motor_per_load : srv_load_pos(p, x);
+}
 
 /* Equilibrium at rest: load at `load_pos`... exactly: the measured position
  * minus dir*bc/2 equals s0 (so the controller sees no error), transmissions
@@ -100,6 +108,12 @@ void srv_equilibrium(const srv_plant *p, double s0, int dir, double bc, double *
 /* E = expm(A t) for an n x n row-major matrix (n <= SRV_ZMAX), scaling and
  * squaring with the (6,6) Pade approximant. */
 void srv_expm(const double *A, int n, double t, double *E);
+
+/* The number of squarings srv_expm(A, n, t) takes. With t = T 2^-j and
+ * srv_expm_squarings(A, n, T) - j squarings, srv_expm(A, n, t) is level j of
+ * srv_expm_levels(A, n, T) bit for bit (the same scaled matrix, the same
+ * operations). */
+int srv_expm_squarings(const double *A, int n, double t);
 
 /* The squaring levels of srv_expm(A, n, t): L + j n n = expm(A t 2^-j) for
  * j = 0..s, s the number of squarings srv_expm takes (level 0 is
@@ -159,6 +173,7 @@ int srv_first_dir(const double *s, int stride, int n);
 /* ---- combined map of one position-control cycle (sim/servo_cycle.c) ---- */
 
 #define SRV_CMAX (SRV_NMAX + 4)   /* cycle state zeta = [x; S; wA; wB; 1] */
+#define SRV_CPAD ((SRV_CMAX + 3) & ~3) /* a cycle state padded with zeros to whole blocks of 4 */
 #define SRV_KPS_MAX 64            /* longest cycle (speed samples) with a combined map */
 #define SRV_CYCLE_SLOTS 32        /* mode blocks kept at once; a further mode replaces the oldest */
 
@@ -168,12 +183,14 @@ int srv_first_dir(const double *s, int stride, int n);
  * wB of the others). Stored per mode: the combined map (rows x and S), the
  * check rows (per sub-step i the torque command u_i and the value of every
  * switching element at the end of sub-step i), the bound rows (per checked
- * quantity the largest |coefficient| over the sub-steps, which bounds how
- * far the quantity can move between two cycle states) and a reference: the
- * cycle state of the last row-by-row check with each quantity's distance to
- * its limit there. */
+ * quantity, every element and the torque, the largest |coefficient| over the
+ * sub-steps, which bounds how far the quantity can move between two cycle
+ * states) and two references: the cycle state of the last row-by-row check
+ * of the elements with each element's distance to its limits there, and the
+ * cycle state of the last evaluation of the torque rows with the largest
+ * |u_i| there. */
 typedef struct srv_cycle {
-  int enabled;            /* 0: kps too large, every cycle takes the sub-step path */
+  int enabled;            /* 0: kps too large (or nsw > 4), every cycle takes the sub-step path */
   int n, N, kps, d;       /* states, cycle-state size n+4, sub-steps, first sub-step with wB */
   int nsw, sw[SRV_NELEM]; /* switching elements (can_switch) */
   int nchk;               /* check rows per sub-step: 1 + nsw */
@@ -182,19 +199,23 @@ typedef struct srv_cycle {
   double lo[SRV_NELEM][3], hi[SRV_NELEM][3]; /* region of switching element q shrunk by the margin */
   double t[SRV_CMAX];     /* rigid motion of the positions: no element value changes along it */
   int dq;                 /* whole position cycles of the dead time: delay / kps */
-  int vb1[SRV_NELEM], vb2[SRV_NELEM]; /* switching element q = va1 x[vb1] - x[vb2] (vb2 < 0: x[vb1]) */
+  int vb1[SRV_NELEM], vb2[SRV_NELEM]; /* switching element q = va1 x[vb1] - x[vb2] (friction: vb2 =
+                                       * SRV_CPAD - 1, a zero of the padded cycle state) */
   double va1[SRV_NELEM];
   double clo[SRV_NELEM][3], chi[SRV_NELEM][3]; /* closed regions of switching element q */
-  size_t off_e, off_b, off_a, off_ref; /* parts of a mode's block (sim/servo_cycle.c, layout) */
+  double tr[SRV_CPAD];    /* t with tr[0] = 0 (zero beyond N): the positions' part off the rigid motion */
+  size_t off_u, off_e, off_b, off_bu, off_a, off_ref, off_refu; /* parts of a mode's block
+                                                                 * (sim/servo_cycle.c, layout) */
   size_t per_mode;        /* doubles per mode */
   int nslots;             /* mode blocks held at once (all modes when they fit in SRV_CYCLE_SLOTS) */
   int next_slot;          /* the slot a new mode takes when all are in use (round robin) */
-  double *maps;           /* per slot: map, check and bound rows, reference */
+  double *maps;           /* per slot: map, check and bound rows, references */
   int *slot_of;           /* per mode: its slot, -1 when not built */
   int *mode_in;           /* per slot: the mode in it, -1 when empty */
   double *work;           /* a map being built (row-major) */
   long used;              /* cycles taken with the combined map */
   long exact;             /* of these, cycles whose element rows were evaluated one by one */
+  long exact_u;           /* torque rows evaluated one by one (also in cycles then not taken) */
 } srv_cycle;
 
 /* Sets up the cache for plant p and controller c (after both are set up).

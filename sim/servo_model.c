@@ -86,7 +86,8 @@ int srv_plant_init(srv_plant *p, const sim_axis *a, int axis, double h, dyn_err 
   p->cache = calloc((size_t)p->nmodes * p->n * (p->n + 2), sizeof *p->cache);
   p->have = calloc((size_t)p->nmodes, 1);
   p->tmaps = malloc(sizeof *p->tmaps * (size_t)SRV_QSLOTS * (SRV_TLEV_MAX + 1) * (p->n + 2) * (p->n + 2));
-  if (!p->cache || !p->have || !p->tmaps) {
+  p->qmaps = malloc(sizeof *p->qmaps * (size_t)SRV_QSLOTS * SRV_QUARTERS * SRV_NMAX * SRV_ZMAX);
+  if (!p->cache || !p->have || !p->tmaps || !p->qmaps) {
     srv_plant_free(p);
     return dyn_err_set(err, DYN_ENOMEM, "servo: %s: out of memory for the mode maps", sim_axis_names[axis]);
   }
@@ -98,16 +99,13 @@ void srv_plant_free(srv_plant *p) {
   free(p->cache);
   free(p->have);
   free(p->tmaps);
+  free(p->qmaps);
   p->cache = NULL;
   p->have = NULL;
   p->tmaps = NULL;
+  p->qmaps = NULL;
 }
 
-int srv_mode_index(const srv_plant *p, const int *region) {
-  int idx = 0;
-  for (int e = p->nelem - 1; e >= 0; e--) idx = 3 * idx + region[e];
-  return idx;
-}
 
 /* Adds the transmission force of t (mode region r) to the speed rows of its
  * two bodies. */
@@ -173,11 +171,6 @@ int srv_elem_inside(const srv_plant *p, int e, int region, const double *x) {
   return v >= lo && v <= hi;
 }
 
-double srv_load_pos(const srv_plant *p, const double *x) { return x[2 * (p->nbody - 1)]; }
-
-double srv_meas_pos(const srv_plant *p, const double *x) {
-  return p->encoder == SIM_ENC_MOTOR ? x[0] / p->motor_per_load : srv_load_pos(p, x);
-}
 
 void srv_equilibrium(const srv_plant *p, double s0, int dir, double bc, double *x, int *region) {
   memset(x, 0, sizeof(double) * p->n);

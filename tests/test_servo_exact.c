@@ -475,6 +475,91 @@ static void test_deterministic_over_threads(void **state) {
   sim_traj_free(&cmd);
 }
 
+/* A cache kept across calls gives the same bits as no cache: twice the
+ * same machine (the second call reuses every map), then X with another
+ * kvp and A with another mesh stiffness (those axes rebuild, the others
+ * reuse), each against a run without a cache. */
+static void test_cache_bit_identical(void **state) {
+  (void)state;
+  sim_machine m;
+  nonlinear_machine(&m);
+  sim_traj cmd = all_axes(1.0), ref, got;
+  sim_servo_opts o;
+  sim_servo_cache *cache = NULL;
+  sim_servo_diag d0[SIM_NAXES], d1[SIM_NAXES];
+  dyn_err err;
+  assert_int_equal(sim_servo_cache_create(&cache, &err), DYN_OK);
+  for (int r = 0; r < 3; r++) {
+    if (r == 2) {
+      m.axis[SIM_X].kvp *= 1.1;
+      m.axis[SIM_A].mesh_stiffness *= 0.8;
+    }
+    sim_servo_opts_default(&o);
+    o.diag = d0;
+    assert_int_equal(sim_servo_follow(&m, &cmd, &o, NULL, &ref, NULL), DYN_OK);
+    o.cache = cache;
+    o.diag = d1;
+    assert_int_equal(sim_servo_follow(&m, &cmd, &o, NULL, &got, NULL), DYN_OK);
+    size_t bytes = sizeof(double) * ref.n * SIM_NAXES;
+    printf("  call %d: with cache %s without (X: %ld of %ld cycles combined, %ld mode switches)\n", r + 1,
+           memcmp(ref.q, got.q, bytes) ? "differs from" : "bit-identical to", d1[SIM_X].combined_cycles,
+           (long)(ref.n - 1), d1[SIM_X].mode_switches);
+    assert_int_equal(memcmp(ref.q, got.q, bytes), 0);
+    assert_int_equal(memcmp(d0, d1, sizeof d0), 0);
+    assert_true(d1[SIM_X].mode_switches > 0 && d1[SIM_A].mode_switches > 0);
+    sim_traj_free(&ref);
+    sim_traj_free(&got);
+  }
+  sim_servo_cache_free(&cache);
+  assert_null(cache);
+  sim_servo_cache_free(&cache); /* NULL-safe */
+  assert_int_equal(sim_servo_cache_create(NULL, &err), DYN_EINVAL);
+  sim_traj_free(&cmd);
+}
+
+/* srv_expm on the augmented matrix of a plant (its last two rows zero, the
+ * products skip the zero terms) against the independent Taylor exponential
+ * of this file, and on a full matrix (no zero rows); and the claim the scan
+ * points rest on: with t = h 2^-j and j fewer squarings, srv_expm(M, t) is
+ * level j of srv_expm_levels(M, h), bit for bit. */
+static void test_expm_structured(void **state) {
+  (void)state;
+  sim_machine m;
+  nonlinear_machine(&m);
+  double Z[NZ * NZ], E[NZ * NZ], T[NZ * NZ], L[31 * NZ * NZ];
+  for (int rot = 0; rot < 2; rot++) {
+    const sim_axis *a = &m.axis[rot ? SIM_A : SIM_X];
+    int n = plant_matrix(a, rot, Z), w = n + 2;
+    double h = m.ctl.speedctrl_cycle, err = 0, big = 0;
+    srv_expm(Z, w, h, E);
+    taylor_expm(Z, w, h, T);
+    for (int i = 0; i < w * w; i++) {
+      err = fmax(err, fabs(E[i] - T[i]));
+      big = fmax(big, fabs(T[i]));
+    }
+    printf("  %s: |srv_expm - Taylor| = %.3g of %.3g\n", rot ? "A" : "X", err, big);
+    assert_true(err <= 1e-10 * big); /* both square ~12 times: a few 1e-12 of the largest entry */
+    for (int i = n; i < w; i++)
+      for (int j = 0; j < w; j++) assert_true(E[i * w + j] == (i == j ? 1.0 : 0.0));
+    int s = srv_expm_levels(Z, w, h, 30, L);
+    assert_true(s >= 2);
+    for (int j = 1; j <= 2; j++) {
+      double t = h * (j == 1 ? 2 : 1) / 4;
+      assert_int_equal(srv_expm_squarings(Z, w, t), s - j);
+      srv_expm(Z, w, t, E);
+      assert_int_equal(memcmp(E, L + (size_t)j * w * w, sizeof(double) * w * w), 0);
+    }
+  }
+  /* a full 3x3 matrix: rotation with decay, expm = e^-t [cos t, sin t; -sin t, cos t] (+) e^2t */
+  double A[9] = {-1, 1, 0, -1, -1, 0, 0, 0, 2}, t = 0.7, ex[9] = {0};
+  ex[0] = ex[4] = exp(-t) * cos(t);
+  ex[1] = exp(-t) * sin(t);
+  ex[3] = -ex[1];
+  ex[8] = exp(2 * t);
+  srv_expm(A, 3, t, E);
+  for (int i = 0; i < 9; i++) assert_close(E[i], ex[i], 1e-15, 1e-14, "expm of a full 3x3 matrix");
+}
+
 static void test_ideal_and_errors(void **state) {
   (void)state;
   sim_machine m;
@@ -508,6 +593,8 @@ int main(void) {
       cmocka_unit_test(test_cycle_bound_conservative),
       cmocka_unit_test(test_deterministic_over_threads),
       cmocka_unit_test(test_ideal_and_errors),
+      cmocka_unit_test(test_cache_bit_identical),
+      cmocka_unit_test(test_expm_structured),
   };
   return cmocka_run_group_tests(tests, NULL, NULL);
 }

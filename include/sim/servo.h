@@ -35,6 +35,13 @@ typedef struct sim_servo_diag {
                            * were stepped speed sample by speed sample */
 } sim_servo_diag;
 
+/* Maps kept from one sim_servo_follow call to the next (sim_servo_cache_create):
+ * the exact plant maps of every mode visited and the combined cycle maps,
+ * per axis, reused while the axis' parameters and the controller cycles are
+ * the same (otherwise rebuilt). The passes of one run share them. Results
+ * are bit-identical with and without a cache. Not for two calls at once. */
+typedef struct sim_servo_cache sim_servo_cache;
+
 typedef struct sim_servo_opts {
   int ideal;              /* 1: act = setpoint exactly, no dynamics (default 0) */
   int integrator;         /* SIM_SERVO_FAST (default) or SIM_SERVO_CVODES */
@@ -55,6 +62,7 @@ typedef struct sim_servo_opts {
                            * limits ... (default 8) */
   double osc_window;      /* ... within this time, s, mean the axis oscillates (default 1) */
   sim_servo_diag *diag;   /* out, may be NULL: SIM_NAXES entries, filled by sim_servo_follow */
+  sim_servo_cache *cache; /* may be NULL (default): maps kept across calls, see sim_servo_cache */
 } sim_servo_opts;
 
 #define SIM_SERVO_EVENT_TOL_DEFAULT 1e-12
@@ -67,8 +75,14 @@ typedef struct sim_servo_opts {
 #define SIM_SERVO_OSC_REVERSALS_DEFAULT 8
 #define SIM_SERVO_OSC_WINDOW_DEFAULT 1.0
 
-/* Fills *opts with the defaults above (all axes, fast integrator, not ideal). */
+/* Fills *opts with the defaults above (all axes, fast integrator, not ideal, no cache). */
 void sim_servo_opts_default(sim_servo_opts *opts);
+
+/* An empty cache for opts->cache (DYN_EINVAL for NULL c, DYN_ENOMEM); free
+ * it with sim_servo_cache_free (NULL-safe, sets *c to NULL) after the last
+ * call that uses it. */
+int sim_servo_cache_create(sim_servo_cache **c, dyn_err *err);
+void sim_servo_cache_free(sim_servo_cache **c);
 
 /* Simulates every axis of machine m following the commands cmd.
  *
