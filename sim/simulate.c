@@ -329,7 +329,8 @@ static int alloc_result(sim_result *r, dyn_err *err) {
 
 /* Runs every planned pass through the servo model (or ideal axes) and cuts
  * it with the actual motion. */
-static int cut_passes(const sim_prepared *p, const sim_machine *m, const plan *e, sim_result *r, dyn_err *err) {
+static int cut_passes(const sim_prepared *p, const sim_machine *m, const plan *e, sim_servo_opts *so, sim_result *r,
+                      dyn_err *err) {
   const sim_toolpath *tp = p->piece.kind == SIM_PIECE_CIRCLE ? &e->tp : &p->tp;
   const sim_run_opts *o = &p->opts;
   for (int i = 0; i < e->npass; i++) {
@@ -339,7 +340,7 @@ static int cut_passes(const sim_prepared *p, const sim_machine *m, const plan *e
       rc = sim_fine_interp(&e->cmd[i], m->ctl.posctrl_cycle, &set, err);
       if (!rc) rc = sim_traj_copy(&act, &set, err);
     } else {
-      rc = sim_servo_follow(m, &e->cmd[i], NULL, o->keep_motion ? &set : NULL, &act, err);
+      rc = sim_servo_follow(m, &e->cmd[i], so, o->keep_motion ? &set : NULL, &act, err);
     }
     if (!rc) rc = sim_contour_eval(m, &r->piece, &tp->pass[i], &act, NULL, r->dev, err);
     if (!rc && o->keep_motion) {
@@ -353,6 +354,18 @@ static int cut_passes(const sim_prepared *p, const sim_machine *m, const plan *e
   }
   r->npass = e->npass;
   return DYN_OK;
+}
+
+/* cut_passes with one servo map cache for the passes of this run (a
+ * prepared object may run in several threads at once: the cache is the
+ * call's own). */
+static int cut_servo(const sim_prepared *p, const sim_machine *m, const plan *e, sim_result *r, dyn_err *err) {
+  sim_servo_opts so;
+  sim_servo_opts_default(&so);
+  int rc = p->opts.ideal ? DYN_OK : sim_servo_cache_create(&so.cache, err);
+  if (!rc) rc = cut_passes(p, m, e, &so, r, err);
+  sim_servo_cache_free(&so.cache);
+  return rc;
 }
 
 /* geom of a run machine whose kinematics differ from the post-processor's:
@@ -394,7 +407,7 @@ int sim_run_prepared(sim_prepared *p, const sim_machine *m, sim_result *r, dyn_e
     r->cut_time = e->cut_time;
     if (p->post_kin && !kin_equal(&p->geo.kin, &m->kin)) rc = cut_geom(p, m, e, r, err);
     else memcpy(r->geom, e->geom, (size_t)r->piece.npts * sizeof *r->geom);
-    if (!rc) rc = cut_passes(p, m, e, r, err);
+    if (!rc) rc = cut_servo(p, m, e, r, err);
   }
   plan_release(e, own);
   if (rc) return rc;
