@@ -5,9 +5,10 @@
  * nuisance unknowns the same study takes ~9 min here, too long for CI, and
  * long_identify covers the nuisance); the proposal must change MD32200 of X and Y only, to
  * within 3 % of old x target / true, and the predicted mean |error| after
- * must be within 10 % of the healthy machine's. Reached: X.kv 2.1259 +-
- * 0.0013 (true 2.125), Y.kv 2.7503 +- 0.0025 (2.75); new 2.93987 / 2.27245
- * against 2.94118 / 2.27273; mean |e| 25.29 -> 8.622 um, healthy 8.622 um. */
+ * must be within 10 % of the healthy machine's. Reached (model version 4):
+ * X.kv 2.1260 +- 0.0013 (true 2.125), Y.kv 2.7501 +- 0.0024 (2.75); new
+ * 2.93977 / 2.27262 against 2.94118 / 2.27273; mean |e| 25.92 -> 8.653 um,
+ * healthy 8.653 um. */
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>

@@ -13,7 +13,7 @@
 
 /* Version of the forward model: part of every cache key, raised whenever a
  * change of the model changes its results. */
-#define SIM_MODEL_VERSION "3"
+#define SIM_MODEL_VERSION "4"
 
 typedef struct sim_run_opts {
   int piece;          /* SIM_PIECE_S (default), SIM_PIECE_CONE, SIM_PIECE_CIRCLE */
