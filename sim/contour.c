@@ -53,10 +53,22 @@ static double line_dist(const pose *p, sim_vec3 x) {
  * s >= L. Only ever compared with a margin far above the rounding of
  * either computation (point_dev). */
 static double entry_bound(const cutter *c, const pose *p, sim_vec3 x, sim_vec3 n, double d) {
-  double na = sim_v3_dot(n, p->axis), D = d - c->radius;
-  double L = sim_v3_dot(sim_v3_sub(p->tip, x), n) + fmin(0.0, c->flute * na) -
-             c->radius * sqrt(fmax(0.0, 1.0 - na * na));
-  return (D > 0 && L > -D) ? fmax(L, D) : L;
+  double na = sim_v3_dot(n, p->axis), D = d - c->radius, fna = c->flute * na, t = 1.0 - na * na;
+  double L = sim_v3_dot(sim_v3_sub(p->tip, x), n) + (fna < 0 ? fna : 0.0) - c->radius * sqrt(t > 0 ? t : 0.0);
+  return (D > 0 && L > -D) ? (L > D ? L : D) : L;
+}
+
+/* entry_bound(c, p, x, n, d) > limit. Far from the contact the distance
+ * settles it without the root: L >= Lo = (tip - x).n + min(0, flute a.n) - R
+ * (the root is at most 1, and R s <= R after rounding too), so D > limit,
+ * D > 0 and Lo > -D imply L > -D and a bound of at least D. */
+static int cannot_beat(const cutter *c, const pose *p, sim_vec3 x, sim_vec3 n, double d, double limit) {
+  double D = d - c->radius;
+  if (D > 0 && D > limit) {
+    double fna = c->flute * sim_v3_dot(n, p->axis);
+    if (sim_v3_dot(sim_v3_sub(p->tip, x), n) + (fna < 0 ? fna : 0.0) - c->radius > -D) return 1;
+  }
+  return entry_bound(c, p, x, n, d) > limit;
 }
 
 /* Where the line x + s n enters the solid cutter of pose p (flank radius
@@ -181,7 +193,7 @@ static int point_dev(const cutter *c, const sim_path *path, const sim_traj *act,
       const pose *ps = pose_of(poses, i);
       double d = line_dist(ps, pt->p);
       if (d > reach) break;
-      if (entry_bound(c, ps, pt->p, pt->n, d) > best + margin) continue; /* cannot be below best */
+      if (cannot_beat(c, ps, pt->p, pt->n, d, best + margin)) continue;
       double s = entry(c, ps, pt->p, pt->n);
       if (s < best) best = s, ibest = i;
     }
