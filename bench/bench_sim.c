@@ -15,11 +15,13 @@
  * prints how far the fast result is from CVODES and whether the 1- and
  * 2-thread results are bit-identical.
  *
- * Usage: bench_sim [-n RUNS] [-c CASE] [-nocv] [-v] [-servo] [-substeps] [-sens RUNS] [-stages]
+ * Usage: bench_sim [-n RUNS] [-c CASE] [-nocv] [-v] [-servo] [-substeps] [-sens RUNS] [-stages] [-first]
  *   defaults: 11 runs, default.yaml; -nocv: no CVODES run; -v: per-axis
  *   counts; -servo: only the fast servo part; -substeps: the fast
  *   integrator without the combined cycle maps (substeps_only); -stages:
- *   only the CPU time of piece, tool path and feed plan of each pass. */
+ *   only the CPU time of piece, tool path and feed plan of each pass;
+ *   -first: only the first sim_run of the process (one thread), with its
+ *   page faults: what one `dynacc simulate` pays on top of the steady state. */
 #include <math.h>
 #include <omp.h>
 #include <stdio.h>
@@ -293,13 +295,31 @@ static int bench_stages(const sim_machine *m, int runs, dyn_err *err) {
 
 /* Wall time (the figure), CPU time of all threads (robust against a loaded
  * machine for 1 thread), axis-steps per wall second, peak memory so far. */
+/* The first sim_run of this process, one thread: CPU time and the page
+ * faults it takes (fresh memory and code pages). */
+static int bench_first(const sim_machine *m, dyn_err *err) {
+  struct rusage r0, r1;
+  sim_result r;
+  omp_set_num_threads(1);
+  getrusage(RUSAGE_SELF, &r0);
+  double t0 = now_s(), c0 = cpu_s();
+  int rc = sim_run(m, NULL, &r, err);
+  double t = now_s() - t0, c = cpu_s() - c0;
+  getrusage(RUSAGE_SELF, &r1);
+  if (rc) return rc;
+  sim_result_free(&r);
+  printf("%-32s threads 1  wall %9.2f ms  cpu %9.2f ms  %ld page faults  peak %6.1f MiB\n",
+         "sim_run, first in the process", t * 1e3, c * 1e3, r1.ru_minflt - r0.ru_minflt, peak_mib());
+  return DYN_OK;
+}
+
 static void line(const char *what, int threads, double t, double cpu, long steps) {
   printf("%-32s threads %d  wall %9.2f ms  cpu %9.2f ms  %8.3g axis-steps/s  peak %6.1f MiB\n", what, threads,
          t * 1e3, cpu * 1e3, steps / t, peak_mib());
 }
 
 int main(int argc, char **argv) {
-  int runs = 11, cv = 1, servo_only = 0, sens_runs = 3, stages_only = 0;
+  int runs = 11, cv = 1, servo_only = 0, sens_runs = 3, stages_only = 0, first_only = 0;
   const char *case_name = "default.yaml";
   for (int i = 1; i < argc; i++) {
     if (!strcmp(argv[i], "-n") && i + 1 < argc)
@@ -318,8 +338,10 @@ int main(int argc, char **argv) {
       sens_runs = atoi(argv[++i]);
     else if (!strcmp(argv[i], "-stages"))
       stages_only = 1;
+    else if (!strcmp(argv[i], "-first"))
+      first_only = 1;
     else {
-      fprintf(stderr, "usage: bench_sim [-n RUNS] [-c EMBEDDED_CASE] [-nocv] [-v] [-servo] [-substeps] [-sens RUNS] [-stages]\n");
+      fprintf(stderr, "usage: bench_sim [-n RUNS] [-c EMBEDDED_CASE] [-nocv] [-v] [-servo] [-substeps] [-sens RUNS] [-stages] [-first]\n");
       return 2;
     }
   }
@@ -329,6 +351,10 @@ int main(int argc, char **argv) {
   dyn_err_clear(&err);
   int rc = sim_case_load_embedded(case_name, &m, &err);
   if (rc) return die("loading the case", rc, &err);
+  if (first_only) {
+    rc = bench_first(&m, &err);
+    return rc ? die("sim_run", rc, &err) : 0;
+  }
   if (stages_only) {
     rc = bench_stages(&m, runs, &err);
     return rc ? die("stages", rc, &err) : 0;
