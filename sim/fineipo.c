@@ -35,29 +35,28 @@ int sim_fine_interp(const sim_traj *cmd, double dt, sim_traj *fine, dyn_err *err
   double basis[SUB_MAX][4];
   int tab = k <= SUB_MAX;
   for (int l = 0; tab && l < k; l++) hermite_basis((double)l / k, basis[l]);
-  double m0[SIM_NAXES] = {0}, m1[SIM_NAXES] = {0};
-  int seg_have = -1;
-  for (int i = 0; i < n; i++) {
-    int seg = i / k;
-    if (seg >= cmd->n - 1) seg = cmd->n - 2 < 0 ? 0 : cmd->n - 2;
-    int l = i - seg * k;
-    double s = (double)l / k;
+  int nseg = cmd->n > 1 ? cmd->n - 1 : 1;
+  double m0[SIM_NAXES], m1[SIM_NAXES];
+  for (int ax = 0; ax < SIM_NAXES; ax++) m1[ax] = slope(cmd, 0, ax);
+  for (int seg = 0; seg < nseg; seg++) {
     int j = cmd->n > 1 ? seg + 1 : seg;
-    if (seg != seg_have) {
-      for (int ax = 0; ax < SIM_NAXES; ax++) {
-        m0[ax] = slope(cmd, seg, ax);
-        m1[ax] = slope(cmd, j, ax);
-      }
-      seg_have = seg;
+    /* the last segment also yields the end sample (l = k) */
+    int lend = seg == nseg - 1 ? n - 1 - seg * k : k - 1;
+    for (int ax = 0; ax < SIM_NAXES; ax++) {
+      m0[ax] = m1[ax]; /* the end slope of the previous segment: slope(cmd, seg, ax) */
+      m1[ax] = slope(cmd, j, ax);
     }
-    double bl[4];
-    const double *b = bl;
-    if (tab && l < k) b = basis[l];
-    else hermite_basis(s, bl);
-    fine->u[i] = cmd->u[seg] + s * (cmd->u[j] - cmd->u[seg]);
     const double *q0 = cmd->q + (size_t)seg * SIM_NAXES, *q1 = cmd->q + (size_t)j * SIM_NAXES;
-    double *out = fine->q + (size_t)i * SIM_NAXES;
-    for (int ax = 0; ax < SIM_NAXES; ax++) out[ax] = b[0] * q0[ax] + b[1] * m0[ax] + b[2] * q1[ax] + b[3] * m1[ax];
+    for (int l = 0; l <= lend; l++) {
+      int i = seg * k + l;
+      double s = (double)l / k, bl[4];
+      const double *b = bl;
+      if (tab && l < k) b = basis[l];
+      else hermite_basis(s, bl);
+      fine->u[i] = cmd->u[seg] + s * (cmd->u[j] - cmd->u[seg]);
+      double *out = fine->q + (size_t)i * SIM_NAXES;
+      for (int ax = 0; ax < SIM_NAXES; ax++) out[ax] = b[0] * q0[ax] + b[1] * m0[ax] + b[2] * q1[ax] + b[3] * m1[ax];
+    }
   }
   return DYN_OK;
 }
