@@ -199,6 +199,23 @@ static void test_climb_milling(void **state) {
   }
 }
 
+/* The table's cutter location at u against the direct fit: the largest
+ * differences of tip and axis and of the largest ruling gap so far. */
+static sim_cl table_vs_direct(const sim_surface *s, const sim_path *p, double r, double u, double *worst_tip,
+                              double *worst_ax, double *worst_gap) {
+  sim_cl a, b;
+  p->eval(p->ctx, sim_path_param_of(p, u), &a);
+  dyn_err err;
+  if (sim_toolpath_locate(s, r, u, &b, NULL, &err)) fail_msg("locate: %s", err.msg);
+  *worst_tip = fmax(*worst_tip, sim_v3_norm(sim_v3_sub(a.tip, b.tip)));
+  *worst_ax = fmax(*worst_ax, sim_v3_norm(sim_v3_sub(a.axis, b.axis)));
+  double ssq_a, mx_a, ssq_b, mx_b;
+  ruling_error(s, u, a.tip, a.axis, r, &ssq_a, &mx_a);
+  ruling_error(s, u, b.tip, b.axis, r, &ssq_b, &mx_b);
+  *worst_gap = fmax(*worst_gap, fabs(mx_a - mx_b));
+  return a;
+}
+
 /* The spline table of a pass against the direct positions, between nodes;
  * and the flank covers every ruling from its bottom end up. */
 static void test_table_and_flank(void **state) {
@@ -215,15 +232,7 @@ static void test_table_and_flank(void **state) {
       for (int i = 0; i < 3001; i++) {
         /* irrational steps: between the table nodes */
         double u = s->u0 + (s->u1 - s->u0) * fmod(i * 0.6180339887498949, 1.0);
-        sim_cl a, b;
-        tp.pass[si].eval(tp.pass[si].ctx, sim_path_param_of(&tp.pass[si], u), &a);
-        sim_toolpath_locate(s, r, u, &b, NULL, NULL);
-        worst_tip = fmax(worst_tip, sim_v3_norm(sim_v3_sub(a.tip, b.tip)));
-        worst_ax = fmax(worst_ax, sim_v3_norm(sim_v3_sub(a.axis, b.axis)));
-        double ssq_a, mx_a, ssq_b, mx_b;
-        ruling_error(s, u, a.tip, a.axis, r, &ssq_a, &mx_a);
-        ruling_error(s, u, b.tip, b.axis, r, &ssq_b, &mx_b);
-        worst_gap = fmax(worst_gap, fabs(mx_a - mx_b));
+        sim_cl a = table_vs_direct(s, &tp.pass[si], r, u, &worst_tip, &worst_ax, &worst_gap);
         assert_close(sim_v3_norm(a.axis), 1, 1e-12, 0, "unit tool axis");
         sim_vec3 c0, c1;
         sim_surface_eval(s, u, 0, &c0, NULL, NULL);
@@ -275,16 +284,7 @@ static void test_table_nodes_converged(void **state) {
     sim_vec3 ax[4] = {{0, 0, 0}};
     for (int i = 0; i < NODES; i++) {
       double u = i == NODES - 1 ? s->u1 : s->u0 + i * h;
-      sim_cl a, b;
-      p->eval(p->ctx, sim_path_param_of(p, u), &a);
-      dyn_err err;
-      if (sim_toolpath_locate(s, r, u, &b, NULL, &err)) fail_msg("locate: %s", err.msg);
-      worst_tip = fmax(worst_tip, sim_v3_norm(sim_v3_sub(a.tip, b.tip)));
-      worst_ax = fmax(worst_ax, sim_v3_norm(sim_v3_sub(a.axis, b.axis)));
-      double ssq_a, mx_a, ssq_b, mx_b;
-      ruling_error(s, u, a.tip, a.axis, r, &ssq_a, &mx_a);
-      ruling_error(s, u, b.tip, b.axis, r, &ssq_b, &mx_b);
-      worst_gap = fmax(worst_gap, fabs(mx_a - mx_b));
+      sim_cl a = table_vs_direct(s, p, r, u, &worst_tip, &worst_ax, &worst_gap);
       memmove(ax + 1, ax, 3 * sizeof ax[0]);
       ax[0] = a.axis;
       if (i >= 3) {
