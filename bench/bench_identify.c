@@ -11,6 +11,7 @@
 #include <time.h>
 
 #include "ident/identify.h"
+#include "dynacc/memtune.h"
 #include "sim/caseio.h"
 #include "sim/meas.h"
 #include "sim/simulate.h"
@@ -51,6 +52,7 @@ static int run(const sim_machine *nom, const sim_piece *pc, const sim_meas *ms, 
 }
 
 int main(int argc, char **argv) {
+  dyn_keep_freed_memory(); /* many simulations per process: reuse freed memory */
   int all = 0, threads = 0;
   for (int i = 1; i < argc; i++) {
     if (strcmp(argv[i], "-all") == 0) all = 1;

@@ -16,12 +16,15 @@
  * 2-thread results are bit-identical.
  *
  * Usage: bench_sim [-n RUNS] [-c CASE] [-nocv] [-v] [-servo] [-substeps] [-sens RUNS] [-stages] [-first]
+ *                  [-default-malloc]
  *   defaults: 11 runs, default.yaml; -nocv: no CVODES run; -v: per-axis
  *   counts; -servo: only the fast servo part; -substeps: the fast
  *   integrator without the combined cycle maps (substeps_only); -stages:
  *   only the CPU time of piece, tool path and feed plan of each pass;
  *   -first: only the first sim_run of the process (one thread), with its
- *   page faults: what one `dynacc simulate` pays on top of the steady state. */
+ *   page faults: what one `dynacc simulate` pays on top of the steady state;
+ *   -default-malloc: without dyn_keep_freed_memory (which the dynacc
+ *   program calls), i.e. glibc's defaults. */
 #include <math.h>
 #include <omp.h>
 #include <stdio.h>
@@ -30,6 +33,7 @@
 #include <sys/resource.h>
 #include <time.h>
 
+#include "dynacc/memtune.h"
 #include "sim/caseio.h"
 #include "sim/feed.h"
 #include "sim/piece.h"
@@ -319,7 +323,7 @@ static void line(const char *what, int threads, double t, double cpu, long steps
 }
 
 int main(int argc, char **argv) {
-  int runs = 11, cv = 1, servo_only = 0, sens_runs = 3, stages_only = 0, first_only = 0;
+  int runs = 11, cv = 1, servo_only = 0, sens_runs = 3, stages_only = 0, first_only = 0, keep_memory = 1;
   const char *case_name = "default.yaml";
   for (int i = 1; i < argc; i++) {
     if (!strcmp(argv[i], "-n") && i + 1 < argc)
@@ -340,12 +344,15 @@ int main(int argc, char **argv) {
       stages_only = 1;
     else if (!strcmp(argv[i], "-first"))
       first_only = 1;
+    else if (!strcmp(argv[i], "-default-malloc"))
+      keep_memory = 0;
     else {
-      fprintf(stderr, "usage: bench_sim [-n RUNS] [-c EMBEDDED_CASE] [-nocv] [-v] [-servo] [-substeps] [-sens RUNS] [-stages] [-first]\n");
+      fprintf(stderr, "usage: bench_sim [-n RUNS] [-c EMBEDDED_CASE] [-nocv] [-v] [-servo] [-substeps] [-sens RUNS] [-stages] [-first] [-default-malloc]\n");
       return 2;
     }
   }
   if (runs < 1) runs = 1;
+  if (keep_memory) dyn_keep_freed_memory(); /* as the dynacc program does */
   sim_machine m;
   dyn_err err;
   dyn_err_clear(&err);

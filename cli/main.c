@@ -5,6 +5,7 @@
 #include <string.h>
 
 #include "cli.h"
+#include "dynacc/memtune.h"
 
 static const cli_command commands[] = {
   {"simulate", cmd_simulate, "simulate cutting a test piece; contour error per zone"},
@@ -49,6 +50,7 @@ int cmd_help(int argc, char **argv) {
 }
 
 int main(int argc, char **argv) {
+  dyn_keep_freed_memory(); /* many simulations per process: reuse freed memory */
   if (argc < 2) {
     for (int i = 0; i < ncommands; i++)
       if (strcmp(commands[i].name, "simulate") == 0) {
