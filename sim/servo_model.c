@@ -83,7 +83,9 @@ int srv_plant_init(srv_plant *p, const sim_axis *a, int axis, double h, dyn_err 
     p->nmodes *= 3;
   }
   p->h_cache = h;
-  p->cache = calloc((size_t)p->nmodes * p->n * (p->n + 2), sizeof *p->cache);
+  /* not zeroed: a mode's maps are read only after have[] says they are built
+   * (a zeroed block for all 3^nelem modes is ~120 KB of fresh pages per axis) */
+  p->cache = malloc(sizeof *p->cache * (size_t)p->nmodes * p->n * (p->n + 2));
   p->have = calloc((size_t)p->nmodes, 1);
   p->tmaps = malloc(sizeof *p->tmaps * (size_t)SRV_QSLOTS * (SRV_TLEV_MAX + 1) * (p->n + 2) * (p->n + 2));
   p->qmaps = malloc(sizeof *p->qmaps * (size_t)SRV_QSLOTS * SRV_QUARTERS * SRV_NMAX * SRV_ZMAX);
