@@ -117,6 +117,12 @@ static int plant_step(axis_job *j, srv_plant *p, srv_cv *cv, double *x, int *reg
   return srv_fast_step(p, x, region, u, h, j->o->event_tol, &j->diag.mode_switches, &j->err);
 }
 
+/* The largest following error an axis that follows setpoints of speed up
+ * to vmax may show before it counts as diverging. */
+static double diverge_bound(const axis_job *j, const sim_axis *a, double vmax, double abs_b) {
+  return j->o->diverge_factor * (vmax / a->kv + a->backlash + a->backlash_comp) + abs_b;
+}
+
 /* Position cycle by position cycle; a cycle is one combined map (cy, fast
  * path) when that is exact, else speed sample by speed sample. */
 static int run_loop(axis_job *j, srv_plant *p, srv_ctrl *c, srv_cv *cv, srv_cycle *cy, double *x, int *region) {
@@ -124,7 +130,7 @@ static int run_loop(axis_job *j, srv_plant *p, srv_ctrl *c, srv_cv *cv, srv_cycl
   const double *s = j->s;
   int n = j->act->n, ax = j->axis;
   double abs_b = sim_axis_is_rotary(ax) ? j->o->diverge_abs_rot : j->o->diverge_abs_lin;
-  double dmax = 0, bound = j->o->diverge_factor * (0.0 / a->kv + a->backlash + a->backlash_comp) + abs_b;
+  double dmax = 0, bound = diverge_bound(j, a, 0.0, abs_b);
   osc_track osc = {0, 0, {0}};
   for (int k = 0; k < n; k++) {
     if (!finite_state(x, p->n)) return diverged(j, p, k * c->Tp, NAN);
@@ -135,7 +141,7 @@ static int run_loop(axis_job *j, srv_plant *p, srv_ctrl *c, srv_cv *cv, srv_cycl
     double d = fabs(s[k + 1] - s[k]);
     if (d > dmax) {
       dmax = d;
-      bound = j->o->diverge_factor * (dmax / c->Tp / a->kv + a->backlash + a->backlash_comp) + abs_b;
+      bound = diverge_bound(j, a, dmax / c->Tp, abs_b);
     }
     double e = srv_ctrl_position(c, s, 1, n, k, srv_meas_pos(p, x));
     if (fabs(e) > j->diag.max_follow_err) j->diag.max_follow_err = fabs(e);

@@ -487,6 +487,17 @@ static int start_inside(const srv_cycle *cy, const double *z, const int *region)
   return ok;
 }
 
+/* dst = src, n states: the plant sizes (linear 5, rotary 7) as constant-size
+ * copies the compiler inlines (a call per cycle otherwise). */
+static inline void copy_state(double *dst, const double *src, int n) {
+  if (n == 5)
+    memcpy(dst, src, sizeof(double) * 5);
+  else if (n == 7)
+    memcpy(dst, src, sizeof(double) * 7);
+  else
+    memcpy(dst, src, sizeof(double) * n);
+}
+
 /* Cycle state zeta of position cycle k from x and the controller. The
  * setpoints are srv_ctrl_speed_setpoint at samples k kps (wA) and k kps +
  * kps - 1 (wB) with one division: with delay = dq kps + d, wB is the
@@ -501,12 +512,7 @@ static void cycle_state(const srv_cycle *cy, const srv_ctrl *c, long k, const do
     wB = c->ring[r];
     wA = cy->d == 0 ? wB : (m >= 1 ? c->ring[r == 0 ? c->ring_n - 1 : r - 1] : 0.0);
   }
-  if (n == 5) /* constant sizes: inlined copies */
-    memcpy(z, x, sizeof(double) * 5);
-  else if (n == 7)
-    memcpy(z, x, sizeof(double) * 7);
-  else
-    memcpy(z, x, sizeof(double) * n);
+  copy_state(z, x, n);
   z[n] = c->S;
   z[n + 1] = wA;
   z[n + 2] = wB;
@@ -537,12 +543,7 @@ int srv_cycle_try(srv_cycle *cy, srv_plant *p, srv_ctrl *c, long k, double *x, c
     cy->exact++;
   }
   mat_vec_t(blk, pad4(n + 1), cy->N, z, y);
-  if (n == 5)
-    memcpy(x, y, sizeof(double) * 5);
-  else if (n == 7)
-    memcpy(x, y, sizeof(double) * 7);
-  else
-    memcpy(x, y, sizeof(double) * n);
+  copy_state(x, y, n);
   c->S = y[n];
   if (um > *max_torque) *max_torque = um;
   cy->used++;

@@ -108,7 +108,6 @@ void srv_plant_free(srv_plant *p) {
   p->qmaps = NULL;
 }
 
-
 /* Adds the transmission force of t (mode region r) to the speed rows of its
  * two bodies. */
 static void add_trans(const srv_plant *p, const srv_trans *t, int r, double *M) {
