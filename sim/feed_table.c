@@ -12,24 +12,15 @@ static int path_error(double u, int rc, dyn_err *err) {
   return dyn_err_set(err, rc, "feed planning: path evaluation failed at u = %.9g (%s)", u, dyn_strstatus(rc));
 }
 
-/* The IK of a cutter location of the path at u, its failure prefixed with
- * the path position. */
-static int cl_ik(const feed_ws *w, double u, const sim_cl *cl, const double *q_prev, double q[SIM_NAXES],
-                 dyn_err *err) {
-  int rc = sim_ik_cached(w->m, &w->kin, cl->tip, cl->axis, q_prev, q, err);
-  if (rc)
-    return dyn_err_prefix(err, "feed planning: path at u = %.9g (tip %.4f, %.4f, %.4f mm)", u, cl->tip.x * 1e3,
-                          cl->tip.y * 1e3, cl->tip.z * 1e3);
-  return DYN_OK;
-}
-
 int feed_point(const feed_ws *w, double u, const double *q_prev, double q[SIM_NAXES], sim_vec3 *tip,
                sim_vec3 *axis, dyn_err *err) {
   sim_cl cl;
   int rc = w->path->eval(w->path->ctx, u, &cl);
   if (rc) return path_error(u, rc, err);
-  rc = cl_ik(w, u, &cl, q_prev, q, err);
-  if (rc) return rc;
+  rc = sim_ik_cached(w->m, &w->kin, cl.tip, cl.axis, q_prev, q, err);
+  if (rc)
+    return dyn_err_prefix(err, "feed planning: path at u = %.9g (tip %.4f, %.4f, %.4f mm)", u, cl.tip.x * 1e3,
+                          cl.tip.y * 1e3, cl.tip.z * 1e3);
   if (tip) *tip = cl.tip;
   if (axis) *axis = cl.axis;
   return DYN_OK;
@@ -146,14 +137,13 @@ static void derivatives(feed_ws *w) {
 static int table_scan(feed_ws *w, dyn_err *err) {
   for (int i = 0; i <= w->n; i++) {
     double u = i == w->n ? w->path->u1 : w->path->u0 + i * w->h;
-    sim_cl cl;
-    int rc = w->path->eval(w->path->ctx, u, &cl);
-    if (rc) return path_error(u, rc, err);
+    sim_vec3 tip;
     double *q = w->q + (size_t)i * SIM_NAXES;
-    if ((rc = cl_ik(w, u, &cl, i ? q - SIM_NAXES : NULL, q, err))) return rc;
-    w->tip[3 * (size_t)i] = cl.tip.x;
-    w->tip[3 * (size_t)i + 1] = cl.tip.y;
-    w->tip[3 * (size_t)i + 2] = cl.tip.z;
+    int rc = feed_point(w, u, i ? q - SIM_NAXES : NULL, q, &tip, NULL, err);
+    if (rc) return rc;
+    w->tip[3 * (size_t)i] = tip.x;
+    w->tip[3 * (size_t)i + 1] = tip.y;
+    w->tip[3 * (size_t)i + 2] = tip.z;
   }
   return DYN_OK;
 }
