@@ -445,16 +445,22 @@ static void test_ik_tilted_singular_and_unreachable(void **state) {
   assert_non_null(strstr(err.msg, "out of reach of the tilted rotary axes"));
 }
 
+/* Case it of the cache tests: tilted rotary axes on odd cases, untilted on
+ * even ones, a random set-up rotation; c prepared from the result. */
+static void cache_case(sim_machine *m, int it, sim_kin_cache *c) {
+  if (it % 2) rand_tilts(&m->kin, 5 * DEG);
+  else m->kin.a_tilt_y = m->kin.a_tilt_z = m->kin.b_tilt_x = m->kin.b_tilt_z = 0;
+  m->kin.wp_rot = rand_vec(0.5);
+  sim_kin_prepare(&m->kin, c);
+}
+
 /* sim_fk_cached is sim_fk bit for bit, with and without tilts. */
 static void test_fk_cached(void **state) {
   (void)state;
   sim_machine m = test_machine(1);
   for (int it = 0; it < 400; it++) {
-    if (it % 2) rand_tilts(&m.kin, 5 * DEG);
-    else m.kin.a_tilt_y = m.kin.a_tilt_z = m.kin.b_tilt_x = m.kin.b_tilt_z = 0;
-    m.kin.wp_rot = rand_vec(0.5);
     sim_kin_cache c;
-    sim_kin_prepare(&m.kin, &c);
+    cache_case(&m, it, &c);
     double q[SIM_NAXES];
     rand_q(q, -M_PI, M_PI, -4 * M_PI, 4 * M_PI);
     sim_vec3 t1, k1, t2, k2;
@@ -473,11 +479,8 @@ static void test_ik_cached(void **state) {
   sim_machine m = test_machine(1);
   int ok = 0;
   for (int it = 0; it < 400; it++) {
-    if (it % 2) rand_tilts(&m.kin, 5 * DEG);
-    else m.kin.a_tilt_y = m.kin.a_tilt_z = m.kin.b_tilt_x = m.kin.b_tilt_z = 0;
-    m.kin.wp_rot = rand_vec(0.5);
     sim_kin_cache c;
-    sim_kin_prepare(&m.kin, &c);
+    cache_case(&m, it, &c);
     double q[SIM_NAXES], prev[SIM_NAXES], r1[SIM_NAXES] = {0}, r2[SIM_NAXES] = {0};
     rand_q(q, -M_PI / 2, M_PI / 2, -2 * M_PI, 2 * M_PI);
     rand_q(prev, -M_PI / 2, M_PI / 2, -2 * M_PI, 2 * M_PI);
