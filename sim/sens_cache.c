@@ -9,6 +9,7 @@
 #include <cjson/cJSON.h>
 
 #include "dynacc/atomic_file.h"
+#include "dynacc/readfile.h"
 #include "sens_impl.h"
 #include "sim/simulate.h"
 
@@ -179,24 +180,6 @@ static int table_from_json(const char *text, const char *key, sim_sens_table *t)
   return bad ? -1 : 0;
 }
 
-static char *read_all(const char *path) {
-  FILE *f = fopen(path, "rb");
-  if (!f) return NULL;
-  char *buf = NULL;
-  long n = -1;
-  if (fseek(f, 0, SEEK_END) == 0) n = ftell(f);
-  if (n >= 0 && fseek(f, 0, SEEK_SET) == 0 && (buf = malloc((size_t)n + 1))) {
-    if (fread(buf, 1, (size_t)n, f) != (size_t)n) {
-      free(buf);
-      buf = NULL;
-    } else {
-      buf[n] = '\0';
-    }
-  }
-  fclose(f);
-  return buf;
-}
-
 static void store(const char *path, const sim_sens_table *t) {
   cJSON *j = table_json(t);
   char *text = j ? cJSON_PrintUnformatted(j) : NULL;
@@ -219,8 +202,12 @@ int sim_sensitivity_cached(const sim_machine *m, const sim_sens_opts *o, const c
   char key[17], path[4096];
   sim_sens_key(m, o, key);
   snprintf(path, sizeof path, "%s/sens-%s.json", dir, key);
-  char *text = read_all(path);
-  int hit = text && table_from_json(text, key, t) == 0;
+  /* a cache file that cannot be read (missing, too large, binary) is a miss */
+  char *text;
+  size_t len;
+  dyn_err rerr;
+  int hit = dyn_read_text_file(path, DYN_DATA_FILE_MAX, "sensitivity cache", &text, &len, &rerr) == DYN_OK &&
+            table_from_json(text, key, t) == 0;
   free(text);
   if (hit) {
     if (from_cache) *from_cache = 1;
