@@ -36,6 +36,7 @@
 #include "dynacc/util/memtune.h"
 #include "dynacc/io/case.h"
 #include "dynacc/sim/planning/feed.h"
+#include "dynacc/sim/planning/pass.h"
 #include "dynacc/sim/geometry/piece.h"
 #include "dynacc/sim/studies/sensitivity.h"
 #include "dynacc/sim/servo/servo.h"
@@ -94,7 +95,7 @@ static int plan_commands(const sim_machine *m, bench_cmds *bc, dyn_err *err) {
     return rc;
   }
   for (int p = 0; p < tp.npass && !rc; p++) {
-    rc = sim_feed_plan(m, &tp.pass[p], m->proc.feed, m->ctl.ipo_cycle, &bc->cmd[p], err);
+    rc = sim_pass_plan(m, &tp.pass[p], NULL, 0, &bc->cmd[p], err);
     if (!rc) bc->npass = p + 1;
   }
   sim_toolpath_free(&tp);
@@ -279,7 +280,7 @@ static int bench_stages(const sim_machine *m, int runs, dyn_err *err) {
     for (int p = 0; p < npass && !rc; p++) {
       sim_traj cmd;
       double c2 = cpu_s();
-      rc = sim_feed_plan(m, &tp.pass[p], m->proc.feed, m->ctl.ipo_cycle, &cmd, err);
+      rc = sim_pass_plan(m, &tp.pass[p], NULL, 0, &cmd, err);
       c[(2 + p) * runs + i] = cpu_s() - c2;
       sim_traj_free(&cmd);
     }

@@ -72,6 +72,7 @@ const sim_param_desc sim_param_table[] = {
   P_GRP("controller", "ipo_cycle_ms", "ms", 1e-3, 0.125, 20, 1, 0, MA(ctl.ipo_cycle), "interpolation cycle (MD10071 IPO_CYCLE_TIME)", PL),
   P_GRP("controller", "posctrl_cycle_ms", "ms", 1e-3, 0.0625, 20, 1, 0, MA(ctl.posctrl_cycle), "position-control cycle (MD10061 POSCTRL_CYCLE_TIME)", PL | SV),
   P_GRP("controller", "speedctrl_cycle_us", "us", 1e-6, 31.25, 4000, 1, 0, MA(ctl.speedctrl_cycle), "speed-control cycle (SINAMICS p0115)", SV),
+  P_INT("controller", "lookahead_blocks", 1, 100000, 0, 10, MA(ctl.lookahead_blocks), "blocks the continuous-path control looks ahead (bounded by MD28060 MM_IPO_BUFFER_SIZE)", PL),
   P_GRP("controller", "dead_time_ms", "ms", 1e-3, 0, 20, 0, 0, MA(ctl.dead_time), "computation dead time of the position loop", SV),
 
   /* process */
@@ -79,6 +80,13 @@ const sim_param_desc sim_param_table[] = {
   P_GRP("process", "spindle_rpm", "1/min", 1, 0, 100000, 0, 6000, MA(proc.spindle_rpm), "spindle speed (recorded, not used by the dynamics)", REC),
   P_GRP("process", "cutter_diameter_mm", "mm", 1e-3, 0.5, 100, 1, 0, MA(proc.cutter_diameter), "cutter diameter", G | CT),
   P_GRP("process", "flute_length_mm", "mm", 1e-3, 1, 300, 1, 0, MA(proc.flute_length), "cutting length of the flank", G | CT),
+
+  /* the part program of the S piece and the cone (docs/part-program.md, docs/feed-planning.md) */
+  P_ENUM("program", "planning", "blocks|smooth", 0, SIM_PLAN_BLOCKS, MA(prog.planning), "plan the part program's G1 blocks under continuous-path control (blocks) or the tool path as one curve (smooth, for comparison)", PL),
+  P_GRP("program", "chord_tol_mm", "mm", 1e-3, 0.0001, 1, 0, 0.005, MA(prog.chord_tol), "chord tolerance of the G1 blocks (CAM tolerance; written as CTOL)", PL),
+  P_GRP("program", "orient_tol_deg", "deg", DEG, 0.0001, 10, 0, 0.05, MA(prog.orient_tol), "tool-axis tolerance of the G1 blocks (written as OTOL)", PL),
+  P_GRP("program", "max_block_mm", "mm", 1e-3, 0.01, 1000, 0, 10, MA(prog.max_block), "longest G1 block", PL),
+  P_ENUM("program", "smoothing", "soft|brisk", 0, 0, MA(prog.brisk), "SOFT (axis jerk limited by MD32431) or BRISK (no jerk limit)", PL),
 
   /* S test piece */
   {"s_piece", "curves", SIM_PT_STRING, SIM_PA_BOTH, "", NULL, 1, 0, 0, sizeof(((sim_machine *)0)->spiece.curves) - 1, 0, 0, 1, 0, NULL, MA(spiece.curves), "guide-curve data file (path relative to the case, or an embedded name)", G},
@@ -104,6 +112,8 @@ const sim_param_desc sim_param_table[] = {
   P_BOTH("vmax", "m/min", "rev/min", 1.0 / 60.0, REV / 60.0, 0.001, 500, 0.001, 1000, 1, 0, AX(vmax), "maximum axis velocity (MD32000 MAX_AX_VELO)", PL | SV),
   P_BOTH("accel", "m/s^2", "rev/s^2", 1, REV, 0.001, 100, 0.001, 100, 1, 0, AX(amax), "maximum axis acceleration (MD32300 MAX_AX_ACCEL)", PL),
   P_BOTH("jerk", "m/s^3", "rev/s^3", 1, REV, 0.01, 10000, 0.01, 10000, 1, 0, AX(jmax), "maximum axis jerk (MD32431 MAX_AX_JERK)", PL),
+  P_BOTH("trans_jerk", "m/s^3", "rev/s^3", 1, REV, 0, 100000, 0, 100000, 0, 0, AX(trans_jerk), "jerk at block transitions without constant curvature, SOFT (MD32432 PATH_TRANS_JERK_LIM; 0 = the axis' jerk)", PL),
+  P_SAME("accel_ovl_factor", "1", 1, 1, 10, 0, 1.2, AX(accel_ovl), "overload factor for velocity jumps at block transitions (MD32310 MAX_ACCEL_OVL_FACTOR)", PL),
 
   /* per axis: controller */
   P_SAME("kv", "(m/min)/mm", 1000.0 / 60.0, 0.05, 50, 1, 0, AX(kv), "position-loop gain (MD32200 POSCTRL_GAIN)", SV | PLC),

@@ -10,6 +10,7 @@
 
 #include "dynacc/sim/planning/feed.h"
 #include "dynacc/sim/planning/fineipo.h"
+#include "dynacc/sim/planning/pass.h"
 #include "dynacc/sim/noise.h"
 #include "dynacc/sim/servo/servo.h"
 
@@ -78,6 +79,7 @@ struct sim_prepared {
   int post_kin;         /* 1: opts.post_kin was given; run machines may have other kinematics */
   sim_piece piece;
   sim_toolpath tp;      /* S piece, cone (circle: per plan) */
+  sim_blocks prog[SIM_MAX_SURF]; /* opts.program's blocks, copied (opts.program points here) */
   field_list fields[FL_N];
   omp_lock_t lock;      /* guards nplans and the plans[] slots */
   int nplans;
@@ -198,7 +200,8 @@ static int plan_fill(const sim_prepared *p, plan *e, dyn_err *err) {
   for (int i = 0; i < tp->npass; i++) {
     const sim_path *path = &tp->pass[i];
     sim_traj set = {0};
-    rc = sim_feed_plan(m, path, m->proc.feed, m->ctl.ipo_cycle, &e->cmd[i], err);
+    rc = sim_pass_plan(m, path, p->opts.program ? &p->opts.program[i] : NULL, p->piece.kind == SIM_PIECE_CIRCLE,
+                       &e->cmd[i], err);
     if (!rc) rc = sim_fine_interp(&e->cmd[i], m->ctl.posctrl_cycle, &set, err);
     if (!rc) rc = sim_contour_eval(m, &p->piece, path, &set, NULL, e->geom, err);
     if (!rc) e->cut_time += (set.n - 1) * set.dt;
@@ -281,6 +284,28 @@ static int install_plan(sim_piece *pc, const sim_mpoint *pts, int n, dyn_err *er
   return DYN_OK;
 }
 
+/* The part program's blocks of the run options, copied (one per pass). */
+static int copy_program(sim_prepared *p, dyn_err *err) {
+  const sim_blocks *src = p->opts.program;
+  p->opts.program = NULL;
+  if (!src) return DYN_OK;
+  if (p->piece.kind == SIM_PIECE_CIRCLE)
+    return dyn_err_set(err, DYN_EINVAL, "simulation: the circle is a circular interpolation, not a G1 program");
+  if (p->opts.program_npass != p->tp.npass)
+    return dyn_err_set(err, DYN_EINVAL, "simulation: the program has %d passes, the piece %d", p->opts.program_npass,
+                       p->tp.npass);
+  for (int i = 0; i < p->tp.npass; i++) {
+    if (src[i].n < 2) return dyn_err_set(err, DYN_EINVAL, "simulation: program pass %d has no block", i + 1);
+    p->prog[i].b = malloc((size_t)src[i].n * sizeof *src[i].b);
+    if (!p->prog[i].b) return dyn_err_set(err, DYN_ENOMEM, "simulation: out of memory for the program");
+    memcpy(p->prog[i].b, src[i].b, (size_t)src[i].n * sizeof *src[i].b);
+    p->prog[i].n = src[i].n;
+    p->prog[i].opts = src[i].opts;
+  }
+  p->opts.program = p->prog;
+  return DYN_OK;
+}
+
 static int prepare(const sim_machine *m, const sim_run_opts *o, sim_prepared **out, dyn_err *err) {
   *out = NULL;
   if (!m) return dyn_err_set(err, DYN_EINVAL, "simulation: no machine");
@@ -301,6 +326,7 @@ static int prepare(const sim_machine *m, const sim_run_opts *o, sim_prepared **o
   if (!rc && p->opts.plan) rc = install_plan(&p->piece, p->opts.plan, p->opts.plan_npts, err);
   p->opts.plan = NULL; /* installed (or refused): the caller's array is not kept */
   if (!rc && p->piece.kind != SIM_PIECE_CIRCLE) rc = sim_toolpath_build(m, &p->piece, &p->tp, err);
+  if (!rc) rc = copy_program(p, err);
   if (rc) sim_prepared_free(&p);
   *out = p;
   return rc;
@@ -322,6 +348,7 @@ void sim_prepared_free(sim_prepared **pp) {
   omp_destroy_lock(&p->lock);
   free_fields(p);
   sim_toolpath_free(&p->tp);
+  for (int i = 0; i < SIM_MAX_SURF; i++) sim_blocks_free(&p->prog[i]);
   sim_piece_free(&p->piece);
   free(p);
   *pp = NULL;

@@ -21,6 +21,7 @@
 #include "dynacc/io/case.h"
 #include "dynacc/sim/contour/contour.h"
 #include "dynacc/sim/planning/feed.h"
+#include "dynacc/sim/planning/pass.h"
 #include "dynacc/sim/geometry/piece.h"
 #include "dynacc/sim/servo/servo.h"
 #include "dynacc/sim/geometry/toolpath.h"
@@ -73,7 +74,7 @@ static int setup(void **state) {
   if (sim_piece_build(&fx.m, SIM_PIECE_S, &fx.pc, &err)) fail_msg("S piece: %s", err.msg);
   if (sim_toolpath_build(&fx.m, &fx.pc, &fx.tp, &err)) fail_msg("toolpath: %s", err.msg);
   for (int p = 0; p < fx.tp.npass; p++)
-    if (sim_feed_plan(&fx.m, &fx.tp.pass[p], fx.m.proc.feed, fx.m.ctl.ipo_cycle, &fx.cmd[p], &err))
+    if (sim_pass_plan(&fx.m, &fx.tp.pass[p], NULL, 0, &fx.cmd[p], &err))
       fail_msg("pass %d: feed plan: %s", p + 1, err.msg);
   if (FRACTION < 1) keep_first_part();
   return 0;

@@ -14,6 +14,7 @@
 #include "dynacc/io/case.h"
 #include "dynacc/sim/contour/contour.h"
 #include "dynacc/sim/planning/feed.h"
+#include "dynacc/sim/planning/pass.h"
 #include "dynacc/sim/servo/servo.h"
 #include "dynacc/sim/simulate.h"
 #include "dynacc/sim/geometry/toolpath.h"
@@ -341,7 +342,7 @@ static void stages(const sim_machine *ctl, const sim_machine *act, double *dev) 
   memset(dev, 0, (size_t)pc.npts * sizeof *dev);
   for (int k = 0; k < tp.npass; k++) {
     sim_traj cmd = {0}, set = {0}, mot = {0};
-    assert_int_equal(sim_feed_plan(&pm, &tp.pass[k], pm.proc.feed, pm.ctl.ipo_cycle, &cmd, &err), 0);
+    assert_int_equal(sim_pass_plan(&pm, &tp.pass[k], NULL, 0, &cmd, &err), 0);
     assert_int_equal(sim_servo_follow(act, &cmd, NULL, &set, &mot, &err), 0);
     assert_int_equal(sim_contour_eval(act, &pc, &tp.pass[k], &mot, NULL, dev, &err), 0);
     sim_traj_free(&cmd);

@@ -14,6 +14,7 @@
 
 #include "dynacc/io/case.h"
 #include "dynacc/sim/planning/feed.h"
+#include "dynacc/sim/planning/pass.h"
 #include "dynacc/sim/servo/servo.h"
 #include "dynacc/sim/simulate.h"
 
@@ -46,7 +47,7 @@ static void reference_run(const sim_machine *m, ref_result *out) {
   assert_non_null(out->geom);
   for (int p = 0; p < tp.npass; p++) {
     sim_traj cmd, set, act;
-    if (sim_feed_plan(m, &tp.pass[p], m->proc.feed, m->ctl.ipo_cycle, &cmd, &err)) fail_msg("plan: %s", err.msg);
+    if (sim_pass_plan(m, &tp.pass[p], NULL, 0, &cmd, &err)) fail_msg("plan: %s", err.msg);
     if (sim_servo_follow(m, &cmd, NULL, &set, &act, &err)) fail_msg("servo: %s", err.msg);
     if (sim_contour_eval(m, &pc, &tp.pass[p], &set, NULL, out->geom, &err)) fail_msg("contour: %s", err.msg);
     if (sim_contour_eval(m, &pc, &tp.pass[p], &act, NULL, out->dev, &err)) fail_msg("contour: %s", err.msg);

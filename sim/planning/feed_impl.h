@@ -9,6 +9,7 @@
 #define SIM_FEED_IMPL_H
 
 #include "dynacc/sim/planning/feed.h"
+#include "dynacc/sim/planning/blocks.h"
 #include "dynacc/sim/geometry/kin.h"
 
 /* Table spacing: tip travel and tool-axis rotation per interval. */
@@ -71,7 +72,28 @@ typedef struct feed_ws {
   int n_out, cap_out;
   int ik_from;      /* first sample whose u differs from the previous plan's (its IK is stale);
                        the samples before it have the same u and the same branch, so their q stand */
+
+  /* G1 blocks (sim_feed_plan_blocks; NULL for a smooth path): u is the tool-tip chord length from
+   * the start, block k (1..nb-1) runs from s_end[k-1] to s_end[k] */
+  const sim_blocks *blk;
+  sim_path bpath;   /* the range [0, s_end[nb-1]] as a path (no evaluator) */
+  double *s_end;    /* nb */
+  double *g;        /* nb x SIM_NAXES: axis motion per unit chord of block k (row 0 unused) */
+  double *blend;    /* nb: half-length of the G642 rounding at the end of block k, 0: a kink */
+  double *ev_s;     /* n_ev positions (ascending) where the differences may exceed the limits: */
+  int *ev_kind;     /*   FEED_EV_KINK (velocity jump) or FEED_EV_CURV (acceleration jump, MD32432) */
+  int n_ev;
+  int soft;         /* 1: SOFT (jerk limited, smoothed), 0: BRISK */
+  double vcap;      /* the largest programmed speed along u: bounds the filter reach */
 } feed_ws;
+
+/* Block planning: the blocks' share of the jerk limit given to the moving
+ * average (its jerk is at most 2 a / T where the acceleration turns over
+ * within the window, so a <= share j T keeps it within j). */
+#define FEED_BLOCK_JSHARE 0.5
+/* Smoothing windows tried, in samples: 1, then x FEED_WINDOW_GROWTH, up to FEED_WINDOW_MAX_S. */
+#define FEED_WINDOW_GROWTH 1.15
+#define FEED_WINDOW_MAX_S 2.0
 
 /* sim/planning/feed_table.c: tabulates the path (CL, IK, derivatives) and computes the
  * raw limit curves. Allocates the node arrays of w. */
@@ -85,6 +107,24 @@ void feed_profile_window(feed_ws *w);
 void feed_profile_nodes(feed_ws *w);
 /* Samples the node profile at dt and smooths it into u_out (n_out). */
 int feed_profile_sample(feed_ws *w, dyn_err *err);
+
+/* sim/planning/feed_blocks.c: the node table and limit curves of the blocks
+ * (speed, acceleration, jerk per block, the velocity jump at every block
+ * transition, the look-ahead), and the axis positions of the samples. */
+int feed_blocks_table(feed_ws *w, dyn_err *err);
+void feed_blocks_samples(feed_ws *w);
+enum { FEED_EV_KINK = 1, FEED_EV_CURV = 2 };
+/* The kinds of transition events in the samples k-3..k (their backward differences span them), 0 none. */
+int feed_blocks_events_in(const feed_ws *w, int k);
+/* The samples' u from chord length to the tool path's parameter (after verification). */
+void feed_blocks_path_u(feed_ws *w);
+/* Does the path stop at the end of block k (a G64 kink of an axis with MD32310 = 1: no velocity jump allowed)? */
+int feed_blocks_exact_stop(const sim_machine *m, const sim_blocks *b, int k);
+
+/* sim/planning/feed_profile.c: the window of the block planning, chosen from
+ * a fixed grid as the one that gives the shortest motion (each candidate's
+ * motion is monotone in the limits, so their minimum is too). */
+void feed_profile_window_grid(feed_ws *w);
 
 /* Evaluates CL(u) and the IK (continuing from q_prev, may be NULL); IK and
  * path failures get the path position in front of the message. */

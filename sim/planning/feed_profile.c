@@ -61,6 +61,41 @@ void feed_profile_window(feed_ws *w) {
   w->r_erode = r > n ? n : (int)r;
 }
 
+/* The motion time of the node profile under limits vl, al eroded by r nodes
+ * (into w->vl, w->al, w->v), plus the window's own delay. */
+static double candidate_time(feed_ws *w, int mf) {
+  int len = w->n + 1;
+  double t = mf * w->dt, share = FEED_BLOCK_JSHARE;
+  for (int i = 0; i < len; i++) {
+    w->vl[i] = w->vlim[i];
+    w->al[i] = w->soft ? dmin(w->alim[i], share * w->jlim[i] * t) : w->alim[i];
+  }
+  double r = ceil((mf + 3) * w->dt * w->vcap / w->h);
+  int re = r > w->n ? w->n : (int)r;
+  erode(w->vl, len, re, w->scr1, w->scr2);
+  erode(w->al, len, re, w->scr1, w->scr2);
+  forward_backward(w->vl, w->al, w->n, w->h, w->v);
+  double total = 0;
+  for (int i = 0; i < w->n; i++) total += 2 * w->h / (w->v[i] + w->v[i + 1]);
+  return total + (mf - 1) * w->dt;
+}
+
+void feed_profile_window_grid(feed_ws *w) {
+  int best = 1, mf_max = (int)ceil(FEED_WINDOW_MAX_S / w->dt);
+  double best_t = candidate_time(w, 1);
+  for (int mf = 2; w->soft && mf <= mf_max; mf = (int)ceil(mf * FEED_WINDOW_GROWTH)) {
+    double t = candidate_time(w, mf);
+    if (t < best_t) best_t = t, best = mf;
+  }
+  w->mf = best;
+  double t = best * w->dt;
+  if (w->soft)
+    for (int i = 0; i <= w->n; i++) w->alim[i] = dmin(w->alim[i], FEED_BLOCK_JSHARE * w->jlim[i] * t);
+  w->reach = (best + 3) * w->dt * w->vcap;
+  double r = ceil(w->reach / w->h);
+  w->r_erode = r > w->n ? w->n : (int)r;
+}
+
 void feed_profile_nodes(feed_ws *w) {
   int len = w->n + 1;
   for (int i = 0; i < len; i++) {

@@ -35,6 +35,10 @@ typedef struct sim_axis {
   double vmax;            /* m/s or rad/s        (edge: m/min or rev/min; MD32000) */
   double amax;            /* m/s^2 or rad/s^2    (edge: m/s^2 or rev/s^2; MD32300) */
   double jmax;            /* m/s^3 or rad/s^3    (edge: m/s^3 or rev/s^3; MD32431) */
+  double trans_jerk;      /* m/s^3 or rad/s^3, jerk allowed at block transitions without constant
+                             curvature under SOFT (MD32432 PATH_TRANS_JERK_LIM; edge m/s^3 or rev/s^3) */
+  double accel_ovl;       /* overload factor for velocity jumps at block transitions, >= 1
+                             (MD32310 MAX_ACCEL_OVL_FACTOR): jump <= amax (accel_ovl - 1) ipo_cycle */
 
   /* controller */
   double kv;              /* position-loop gain, 1/s (edge: (m/min)/mm, MD32200) */
@@ -106,6 +110,8 @@ typedef struct sim_controller {
   double posctrl_cycle;   /* position-control cycle, s (MD10061; edge: ms) */
   double speedctrl_cycle; /* speed-control cycle, s (p0115; edge: us) */
   double dead_time;       /* computation dead time of the position loop, s (edge: ms) */
+  int lookahead_blocks;   /* blocks the continuous-path control looks ahead (bounded on a real
+                             control by MD28060 MM_IPO_BUFFER_SIZE) */
 } sim_controller;
 
 typedef struct sim_process {
@@ -114,6 +120,19 @@ typedef struct sim_process {
   double cutter_diameter; /* m (edge: mm) */
   double flute_length;    /* m (edge: mm) */
 } sim_process;
+
+/* How the commands of the S piece and the cone are planned (the circle is a
+ * circular interpolation and always planned as one curve). */
+enum { SIM_PLAN_BLOCKS = 0, SIM_PLAN_SMOOTH = 1 };
+
+typedef struct sim_program_cfg {
+  int planning;           /* SIM_PLAN_BLOCKS (default): the part program's G1 blocks under G64
+                             continuous-path control; SIM_PLAN_SMOOTH: the tool path as one curve */
+  double chord_tol;       /* m, chord tolerance of the blocks (edge: mm) */
+  double orient_tol;      /* rad, tool-axis tolerance of the blocks (edge: deg) */
+  double max_block;       /* m, longest block (edge: mm) */
+  int brisk;              /* 0: SOFT (axis jerk limited, MD32431), 1: BRISK */
+} sim_program_cfg;
 
 /* S test piece: where its guide-curve data comes from and the measuring plan. */
 typedef struct sim_spiece_cfg {
@@ -147,6 +166,7 @@ typedef struct sim_machine {
   sim_axis axis[SIM_NAXES];
   sim_controller ctl;
   sim_process proc;
+  sim_program_cfg prog;
   sim_spiece_cfg spiece;
   sim_cone_cfg cone;
   sim_circle_cfg circle;

@@ -9,6 +9,7 @@
 #include "dynacc/sim/machine.h"
 #include "dynacc/sim/geometry/piece.h"
 #include "dynacc/sim/geometry/toolpath.h"
+#include "dynacc/sim/planning/blocks.h"
 #include "dynacc/sim/planning/traj.h"
 
 #ifdef __cplusplus
@@ -42,6 +43,14 @@ typedef struct sim_run_opts {
    * machine then shows as the geometric error it makes. Copied by
    * sim_prepared_create and sim_run. */
   const sim_kinematics *post_kin;
+  /* NULL (default): with program.planning blocks, the S piece's and the
+   * cone's passes are cut into G1 blocks from the tool path within the
+   * program tolerances (what `post --format mpf` writes). Else the blocks of
+   * a part program, one sim_blocks per pass (program_npass of them, equal to
+   * the tool path's passes; their u located on the pass, sim_blocks_locate),
+   * planned instead; copied by sim_prepared_create and sim_run. */
+  const sim_blocks *program;
+  int program_npass;
 } sim_run_opts;
 
 /* Defaults: S piece, servo model on, no motion kept, no noise, seed 1, default plan,

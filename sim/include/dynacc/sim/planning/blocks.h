@@ -43,6 +43,10 @@ typedef struct sim_block {
   double q[SIM_NAXES];   /* machine axes there (m, rad), continuous along the pass */
   double dev;            /* m, largest tool-tip deviation found inside the block that ends here */
   double odev;           /* rad, largest tool-axis deviation found inside it */
+  double feed;           /* m/s, programmed tool-tip speed along the chord of the block that ends
+                            here; 0: the machine's programmed feed (the builder's blocks) */
+  double ctol, otol;     /* m, rad: G642 at the transition after this block, rounding within the
+                            contour and orientation tolerances (CTOL, OTOL); 0, 0: G64, none */
 } sim_block;
 
 /* b[0] is the start of the pass (dev 0); block k runs from b[k-1] to b[k]. */
