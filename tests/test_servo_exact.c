@@ -409,7 +409,7 @@ static void bound_vs_rows(const sim_machine *m, int axis, double amp) {
   int region[SRV_NELEM];
   long differ = 0, taken = 0, fallback = 0, nsw = 0;
   for (int i = 0; i < NS; i++) s[i] = amp * sin(2 * M_PI * i * m->ctl.posctrl_cycle / 1.0);
-  assert_int_equal(srv_plant_init(&p, a, axis, m->ctl.speedctrl_cycle, &err), 0);
+  assert_int_equal(srv_plant_init(&p, a, axis, m->ctl.speedctrl_cycle, 0, &err), 0);
   int dir0 = srv_first_dir(s, 1, NS);
   assert_int_equal(srv_ctrl_init(&c, a, &m->ctl, p.motor_per_load, dir0, sim_axis_names[axis], &err), 0);
   srv_equilibrium(&p, s[0], dir0, a->backlash_comp, x, region);
@@ -422,8 +422,8 @@ static void bound_vs_rows(const sim_machine *m, int axis, double amp) {
     memcpy(xf, x, sizeof xf);
     memcpy(xk, x, sizeof xk);
     assert_int_equal(srv_cycle_init(&fresh, &p, &c, &err), 0);
-    int okf = srv_cycle_try(&fresh, &p, &cf, k, xf, region, &mt_fresh);
-    int okk = srv_cycle_try(&keep, &p, &ck, k, xk, region, &mt_keep);
+    int okf = srv_cycle_try(&fresh, &p, &cf, k, xf, 0.0, region, &mt_fresh);
+    int okk = srv_cycle_try(&keep, &p, &ck, k, xk, 0.0, region, &mt_keep);
     srv_cycle_free(&fresh);
     if (okf != okk || memcmp(xf, xk, sizeof(double) * p.n) || cf.S != ck.S || mt_fresh != mt_keep) differ++;
     if (okf) {
@@ -436,7 +436,7 @@ static void bound_vs_rows(const sim_machine *m, int axis, double amp) {
     for (int i = 0; i < c.kps; i++) {
       int sat;
       double u = srv_ctrl_speed(&c, srv_ctrl_speed_setpoint(&c, (long)k * c.kps + i), x[1], &sat);
-      assert_int_equal(srv_fast_step(&p, x, region, u, c.Ts, 1e-12, &nsw, &err), 0);
+      assert_int_equal(srv_fast_step(&p, x, region, u, 0.0, c.Ts, 1e-12, &nsw, &err), 0);
     }
   }
   printf("  axis %s: %ld cycles combined (%ld checked row by row), %ld by sub-steps, %ld mode switches, %ld differ\n",

@@ -56,6 +56,7 @@ typedef struct axis_job {
   const sim_servo_opts *o;
   sim_traj *act;          /* holds the fine setpoints until this axis' column is overwritten */
   const double *s;        /* this axis' setpoints, act->n of them (stride 1) */
+  const double *load;     /* this axis' load disturbance per position cycle (stride SIM_NAXES), NULL: none */
   int axis;
   sim_servo_diag diag;
   dyn_err err;
@@ -88,10 +89,29 @@ static int osc_reversal(osc_track *o, int sg, double t, int nrev, double window)
   return 0;
 }
 
+/* The likely cause of a failure at time t: a load disturbance that the
+ * torque limit cannot hold (its largest |value| so far reflected to the
+ * motor, |d| / m, at or above torque_max), else blame's parameter. */
+static void blame_job(const axis_job *j, const srv_plant *p, double t, char *buf, size_t len) {
+  const sim_axis *a = &j->m->axis[j->axis];
+  if (j->load) {
+    long last = lround(t / j->m->ctl.posctrl_cycle), n = j->act->n;
+    double dmax = 0;
+    for (long k = 0; k <= last && k < n; k++) dmax = fmax(dmax, fabs(j->load[k * SIM_NAXES]));
+    if (dmax / p->motor_per_load >= a->torque_max) {
+      int rot = sim_axis_is_rotary(j->axis);
+      snprintf(buf, len, "load disturbance up to %.4g %s, beyond the %.4g %s that torque_max %.3g N m holds?", dmax,
+               rot ? "N m" : "N", a->torque_max * p->motor_per_load, rot ? "N m" : "N", a->torque_max);
+      return;
+    }
+  }
+  blame(a, p, &j->m->ctl, buf, len);
+}
+
 static int oscillating(axis_job *j, const srv_plant *p, double t) {
   const sim_axis *a = &j->m->axis[j->axis];
   char why[256];
-  blame(a, p, &j->m->ctl, why, sizeof why);
+  blame_job(j, p, t, why, sizeof why);
   int rot = sim_axis_is_rotary(j->axis);
   return dyn_err_set(&j->err, DYN_EUNSTABLE,
                      "axis %s: oscillating (torque command reversing between +-%.3g N m %d times within %.3g s, "
@@ -101,20 +121,20 @@ static int oscillating(axis_job *j, const srv_plant *p, double t) {
 }
 
 static int diverged(axis_job *j, const srv_plant *p, double t, double e) {
-  const sim_axis *a = &j->m->axis[j->axis];
   char why[256];
-  blame(a, p, &j->m->ctl, why, sizeof why);
+  blame_job(j, p, t, why, sizeof why);
   int rot = sim_axis_is_rotary(j->axis);
   double shown = isfinite(e) ? e * (rot ? 180.0 / M_PI : 1e3) : e;
   return dyn_err_set(&j->err, DYN_EUNSTABLE, "axis %s: diverging (following error %.3g %s at t=%.4g s); %s",
                      sim_axis_names[j->axis], shown, rot ? "deg" : "mm", t, why);
 }
 
-/* Advances the plant by one speed-controller step with either integrator. */
-static int plant_step(axis_job *j, srv_plant *p, srv_cv *cv, double *x, int *region, double u) {
+/* Advances the plant by one speed-controller step with either integrator,
+ * torque command u and load disturbance d held. */
+static int plant_step(axis_job *j, srv_plant *p, srv_cv *cv, double *x, int *region, double u, double d) {
   double h = j->m->ctl.speedctrl_cycle;
-  if (cv) return srv_cv_step(cv, x, region, u, h, &j->diag.mode_switches, &j->err);
-  return srv_fast_step(p, x, region, u, h, j->o->event_tol, &j->diag.mode_switches, &j->err);
+  if (cv) return srv_cv_step(cv, x, region, u, d, h, &j->diag.mode_switches, &j->err);
+  return srv_fast_step(p, x, region, u, d, h, j->o->event_tol, &j->diag.mode_switches, &j->err);
 }
 
 /* The largest following error an axis that follows setpoints of speed up
@@ -124,8 +144,13 @@ static double diverge_bound(const axis_job *j, const sim_axis *a, double vmax, d
 }
 
 /* Position cycle by position cycle; a cycle is one combined map (cy, fast
- * path) when that is exact, else speed sample by speed sample. */
-static int run_loop(axis_job *j, srv_plant *p, srv_ctrl *c, srv_cv *cv, srv_cycle *cy, double *x, int *region) {
+ * path) when that is exact, else speed sample by speed sample. ld: the
+ * axis' load disturbance (stride SIM_NAXES), NULL without (run_loop makes a
+ * copy for each, so that the loop without one does what it did before the
+ * disturbance existed). */
+static inline __attribute__((always_inline)) int run_loop_body(axis_job *j, srv_plant *p, srv_ctrl *c, srv_cv *cv,
+                                                               srv_cycle *cy, double *x, int *region,
+                                                               const double *ld) {
   const sim_axis *a = &j->m->axis[j->axis];
   const double *s = j->s;
   int n = j->act->n, ax = j->axis;
@@ -146,7 +171,8 @@ static int run_loop(axis_job *j, srv_plant *p, srv_ctrl *c, srv_cv *cv, srv_cycl
     double e = srv_ctrl_position(c, s, 1, n, k, srv_meas_pos(p, x));
     if (fabs(e) > j->diag.max_follow_err) j->diag.max_follow_err = fabs(e);
     if (!(fabs(e) <= bound)) return diverged(j, p, k * c->Tp, e);
-    if (cy && srv_cycle_try(cy, p, c, k, x, region, &j->diag.max_torque)) {
+    double dk = ld ? ld[(size_t)k * SIM_NAXES] : 0.0; /* held over position cycle k */
+    if (cy && srv_cycle_try(cy, p, c, k, x, dk, region, &j->diag.max_torque)) {
       j->diag.steps += c->kps;
       j->diag.combined_cycles++;
       continue;
@@ -159,7 +185,7 @@ static int run_loop(axis_job *j, srv_plant *p, srv_ctrl *c, srv_cv *cv, srv_cycl
       if (sat && osc_reversal(&osc, u > 0 ? 1 : -1, js * c->Ts, j->o->osc_reversals, j->o->osc_window))
         return oscillating(j, p, js * c->Ts);
       if (fabs(u) > j->diag.max_torque) j->diag.max_torque = fabs(u);
-      int rc = plant_step(j, p, cv, x, region, u);
+      int rc = plant_step(j, p, cv, x, region, u, dk);
       if (rc) return rc;
       j->diag.steps++;
     }
@@ -167,12 +193,18 @@ static int run_loop(axis_job *j, srv_plant *p, srv_ctrl *c, srv_cv *cv, srv_cycl
   return DYN_OK;
 }
 
+static int run_loop(axis_job *j, srv_plant *p, srv_ctrl *c, srv_cv *cv, srv_cycle *cy, double *x, int *region) {
+  if (j->load) return run_loop_body(j, p, c, cv, cy, x, region, j->load);
+  return run_loop_body(j, p, c, cv, cy, x, region, NULL);
+}
+
 /* What an axis builds from its parameters alone: the plant with its cached
  * mode maps and the combined cycle maps. Kept in a sim_servo_cache from one
  * call to the next (the passes of one run) while the axis and the
- * controller are the same bytes; everything in it is a function of these
- * (the cycle maps' references decide only whether a check runs, never its
- * outcome), so a kept slot gives the same bits as a fresh one. */
+ * controller are the same bytes and the load disturbance is an input of
+ * both calls or of neither (the plant's nd); everything in it is a function
+ * of these (the cycle maps' references decide only whether a check runs,
+ * never its outcome), so a kept slot gives the same bits as a fresh one. */
 typedef struct servo_slot {
   int valid, have_cy;
   sim_axis a;
@@ -206,13 +238,16 @@ void sim_servo_cache_free(sim_servo_cache **c) {
 }
 
 /* The slot of axis j: the cache's when it holds the same axis and
- * controller (bytes compared, copied with memcpy), else built anew. */
+ * controller (bytes compared, copied with memcpy) with the same
+ * disturbance input, else built anew. */
 static int slot_get(axis_job *j, servo_slot *sl) {
   const sim_axis *a = &j->m->axis[j->axis];
   const sim_controller *ctl = &j->m->ctl;
-  if (sl->valid && (memcmp(&sl->a, a, sizeof *a) || memcmp(&sl->ctl, ctl, sizeof *ctl))) slot_drop(sl);
+  int nd = j->load != NULL;
+  if (sl->valid && (memcmp(&sl->a, a, sizeof *a) || memcmp(&sl->ctl, ctl, sizeof *ctl) || sl->p.nd != nd))
+    slot_drop(sl);
   if (sl->valid) return DYN_OK;
-  int rc = srv_plant_init(&sl->p, a, j->axis, ctl->speedctrl_cycle, &j->err);
+  int rc = srv_plant_init(&sl->p, a, j->axis, ctl->speedctrl_cycle, nd, &j->err);
   if (rc) return rc;
   sl->valid = 1;
   memcpy(&sl->a, a, sizeof *a);
@@ -272,6 +307,25 @@ static int check_inputs(const sim_machine *m, const sim_traj *cmd, const sim_ser
   return DYN_OK;
 }
 
+/* The load disturbance: one value per position-control setpoint (n of
+ * them, act->n) at the position-control cycle tp, all finite. */
+static int check_load(const sim_traj *load, int n, double tp, dyn_err *err) {
+  if (!load->q) return dyn_err_set(err, DYN_EINVAL, "servo: load.q must not be NULL");
+  if (load->n != n)
+    return dyn_err_set(err, DYN_EINVAL,
+                       "servo: load.n %d must be the number of position-control setpoints, %d "
+                       "((cmd.n - 1) * cmd.dt / posctrl_cycle + 1)",
+                       load->n, n);
+  if (!(fabs(load->dt - tp) <= 1e-9 * tp))
+    return dyn_err_set(err, DYN_EINVAL, "servo: load.dt %g s must be the position-control cycle %g s", load->dt,
+                       tp);
+  for (long i = 0; i < (long)n * SIM_NAXES; i++)
+    if (!isfinite(load->q[i]))
+      return dyn_err_set(err, DYN_EINVAL, "servo: load.q of axis %s at position cycle %ld is not finite (%g)",
+                         sim_axis_names[i % SIM_NAXES], i / SIM_NAXES, load->q[i]);
+  return DYN_OK;
+}
+
 /* One axis: its setpoints copied out of act's column (which the run then
  * overwrites with the actual positions) into a scratch of act->n values. */
 static int run_axis_column(axis_job *j) {
@@ -292,7 +346,7 @@ static int run_axis_column(axis_job *j) {
 static int run_axes(const sim_machine *m, const sim_servo_opts *o, sim_traj *act, dyn_err *err) {
   axis_job jobs[SIM_NAXES];
   for (int ax = 0; ax < SIM_NAXES; ax++) {
-    jobs[ax] = (axis_job){.m = m, .o = o, .act = act, .axis = ax};
+    jobs[ax] = (axis_job){.m = m, .o = o, .act = act, .axis = ax, .load = o->load ? o->load->q + ax : NULL};
     dyn_err_clear(&jobs[ax].err);
   }
   int nt = o->threads > 0 ? o->threads : omp_get_max_threads();
@@ -328,6 +382,7 @@ int sim_servo_follow(const sim_machine *m, const sim_traj *cmd, const sim_servo_
    * simulated stay as they are); each simulated axis keeps a copy of its
    * own column while it overwrites it. */
   rc = sim_fine_interp(cmd, m->ctl.posctrl_cycle, act, err);
+  if (!rc && opts->load) rc = check_load(opts->load, act->n, m->ctl.posctrl_cycle, err);
   if (!rc && setpoint) rc = sim_traj_copy(setpoint, act, err);
   if (!rc) rc = run_axes(m, opts, act, err);
   if (rc) {

@@ -1,7 +1,10 @@
 /* CVODES reference integrator of the servo plant: BDF with the exact dense
  * Jacobian of the current mode, root functions on every mode boundary,
- * re-initialised at each controller sample (the held torque command changes
- * there) and at each mode switch (the right-hand side changes there). */
+ * re-initialised at each controller sample (the held torque command and the
+ * held load disturbance change there) and at each mode switch (the
+ * right-hand side changes there). The right-hand side is the mode's affine
+ * system A x + B u + c (+ E d) from the same augmented matrix as the fast
+ * path's. */
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -24,7 +27,7 @@ struct srv_cv {
   srv_plant *p;
   int region[SRV_NELEM];
   double M[SRV_ZMAX * SRV_ZMAX];
-  double u, t;
+  double u, d, t;  /* held torque command, held load disturbance (plant with nd = 1), time */
   int nroot;
   int root_elem[2 * SRV_NELEM];
   int root_hi[2 * SRV_NELEM];
@@ -34,12 +37,13 @@ struct srv_cv {
 static int rhs(sunrealtype t, N_Vector y, N_Vector yd, void *ud) {
   (void)t;
   srv_cv *cv = ud;
-  int n = cv->p->n, w = n + 2;
+  int n = cv->p->n, w = cv->p->w, nd = cv->p->nd;
   const double *x = N_VGetArrayPointer(y);
   double *dx = N_VGetArrayPointer(yd);
   for (int i = 0; i < n; i++) {
     const double *row = cv->M + i * w;
     double s = row[n] * cv->u + row[n + 1];
+    if (nd) s += row[n + 2] * cv->d;
     for (int j = 0; j < n; j++) s += row[j] * x[j];
     dx[i] = s;
   }
@@ -50,7 +54,7 @@ static int jac(sunrealtype t, N_Vector y, N_Vector fy, SUNMatrix J, void *ud, N_
                N_Vector t3) {
   (void)t, (void)y, (void)fy, (void)t1, (void)t2, (void)t3;
   srv_cv *cv = ud;
-  int n = cv->p->n, w = n + 2;
+  int n = cv->p->n, w = cv->p->w;
   for (int i = 0; i < n; i++)
     for (int j = 0; j < n; j++) SM_ELEMENT_D(J, i, j) = cv->M[i * w + j];
   return 0;
@@ -182,12 +186,13 @@ static int cv_failure(const srv_cv *cv, int flag, double t, dyn_err *err) {
   return rc;
 }
 
-int srv_cv_step(srv_cv *cv, double *x, int *region, double u, double h, long *nswitch, dyn_err *err) {
+int srv_cv_step(srv_cv *cv, double *x, int *region, double u, double d, double h, long *nswitch, dyn_err *err) {
   int n = cv->p->n;
   double target = cv->t + h, tret = cv->t;
   memcpy(cv->region, region, sizeof cv->region);
   memcpy(N_VGetArrayPointer(cv->y), x, sizeof(double) * n);
   cv->u = u;
+  cv->d = d;
   srv_system(cv->p, cv->region, cv->M);
   while (tret < target) {
     if (CVodeReInit(cv->mem, tret, cv->y) || CVodeSetStopTime(cv->mem, target))

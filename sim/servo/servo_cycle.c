@@ -2,9 +2,10 @@
  * "Combined cycle maps").
  *
  * While neither the mode nor the torque limit changes, one speed-loop
- * sub-step is linear in zeta = [x; S; wA; wB; 1]: the unsaturated PI gives
- * u = kvp e + (kvp/ti) (S + Ts e) with e = w - w_m, the plant step is the
- * cached exact map [x; u; 1] -> x. The kps sub-steps of a position cycle
+ * sub-step is linear in zeta = [x; S; wA; wB; 1] (with the load disturbance
+ * [x; S; wA; wB; 1; d]: d is held over the position cycle): the unsaturated
+ * PI gives u = kvp e + (kvp/ti) (S + Ts e) with e = w - w_m, the plant step
+ * is the cached exact map [x; u; 1 (; d)] -> x. The kps sub-steps of a position cycle
  * multiply into one map per mode. Whether the cycle really stays linear is
  * checked on the same footing: the torque command of every sub-step and the
  * value of every switching element at the end of every sub-step are rows of
@@ -63,7 +64,7 @@ static void elem_setup(srv_cycle *cy, const srv_plant *p, int q) {
   double lo, hi;
   if (e < p->nfric) {
     cy->vb1[q] = 2 * p->fric[e].body + 1;
-    cy->vb2[q] = SRV_CPAD - 1; /* the zero padding of the cycle state */
+    cy->vb2[q] = cy->cpad - 1; /* the zero padding of the cycle state */
     cy->va1[q] = 1.0;
   } else {
     const srv_trans *t = &p->trans[e - p->nfric];
@@ -81,7 +82,7 @@ static void elem_setup(srv_cycle *cy, const srv_plant *p, int q) {
 }
 
 /* The rows of a mode's block, in this order in its slot of the pool: map,
- * torque, elem (sizes rows_* N), elem_bound (4 N), torque_bound (SRV_CPAD),
+ * torque, elem (sizes rows_* N), elem_bound (4 N), torque_bound (cpad),
  * elem_abs and torque_abs ((nsw + 1) N, padded to 4). Every part is a
  * multiple of 4 doubles long, a slot a multiple of 8: each part starts on a
  * 32-byte boundary of the 64-byte aligned pool. */
@@ -91,7 +92,7 @@ static void slot_layout(srv_cycle *cy) {
   cy->rows_torque = pad4(cy->kps);
   cy->rows_elem = pad4(cy->kps * cy->nsw);
   size_t rows = (size_t)cy->rows_map * N + (size_t)cy->rows_torque * N + (size_t)cy->rows_elem * N + 4 * N +
-                SRV_CPAD + (size_t)pad4((cy->nsw + 1) * cy->N);
+                (size_t)cy->cpad + (size_t)pad4((cy->nsw + 1) * cy->N);
   cy->slot_doubles = (rows + 7) & ~(size_t)7;
 }
 
@@ -104,14 +105,16 @@ static void slot_attach(const srv_cycle *cy, srv_cycle_mode *mb, int slot) {
   mb->elem = mb->torque + (size_t)cy->rows_torque * N;
   mb->elem_bound = mb->elem + (size_t)cy->rows_elem * N;
   mb->torque_bound = mb->elem_bound + 4 * N;
-  mb->elem_abs = mb->torque_bound + SRV_CPAD;
+  mb->elem_abs = mb->torque_bound + cy->cpad;
   mb->torque_abs = mb->elem_abs + (size_t)cy->nsw * N;
 }
 
 int srv_cycle_init(srv_cycle *cy, const srv_plant *p, const srv_ctrl *c, dyn_err *err) {
   memset(cy, 0, sizeof *cy);
   cy->n = p->n;
-  cy->N = p->n + 4;
+  cy->nd = p->nd;
+  cy->N = p->n + 4 + p->nd;
+  cy->cpad = (cy->N + 4) & ~3; /* 12 (N = 9, 10, 11) or 16 (N = 12): room for a zero beyond N */
   cy->kps = c->kps;
   cy->d = c->delay % c->kps;
   cy->kvp = c->kvp;
@@ -175,7 +178,7 @@ static void row_times(const double *row, const double *P, int N, double *out) {
 /* The map of one sub-step with setpoint column wi: G (N x N) and the row of
  * its torque command U (both acting on the cycle state before the step). */
 static void substep_map(const srv_cycle *cy, const double *Phi, int wi, double *G, double *U) {
-  int n = cy->n, N = cy->N;
+  int n = cy->n, N = cy->N, w = n + 2 + cy->nd;
   double E[SRV_CMAX] = {0}, S[SRV_CMAX] = {0};
   E[wi] = 1.0;
   E[1] = -1.0;
@@ -184,10 +187,11 @@ static void substep_map(const srv_cycle *cy, const double *Phi, int wi, double *
   for (int j = 0; j < N; j++) U[j] = cy->kvp * E[j] + cy->kvp / cy->ti * S[j];
   memset(G, 0, sizeof(double) * N * N);
   for (int r = 0; r < n; r++) {
-    const double *ph = Phi + r * (n + 2);
+    const double *ph = Phi + r * w;
     for (int j = 0; j < n; j++) G[r * N + j] = ph[j];
     for (int j = 0; j < N; j++) G[r * N + j] += ph[n] * U[j];
     G[r * N + n + 3] += ph[n + 1];
+    if (cy->nd) G[r * N + n + 4] += ph[n + 2]; /* the load disturbance, held over the cycle */
   }
   memcpy(G + n * N, S, sizeof(double) * N);
   for (int r = n + 1; r < N; r++) G[r * N + r] = 1.0;
@@ -299,13 +303,18 @@ static inline __attribute__((always_inline)) void mat_vec_body(const double *At,
 #endif
 }
 
-/* The cycle states of the linear (N = 9) and the rotary axes (N = 11) get
- * their own copies with the column loop unrolled (the same operations). */
+/* The cycle states of the linear (N = 9) and the rotary axes (N = 11), and
+ * with the load disturbance (10, 12), get their own copies with the column
+ * loop unrolled (the same operations). */
 SRV_CLONED static void mat_vec_t(const double *At, int R4, int N, const double *z, double *y) {
   if (N == 9)
     mat_vec_body(At, R4, 9, z, y);
   else if (N == 11)
     mat_vec_body(At, R4, 11, z, y);
+  else if (N == 10)
+    mat_vec_body(At, R4, 10, z, y);
+  else if (N == 12)
+    mat_vec_body(At, R4, 12, z, y);
   else
     mat_vec_body(At, R4, N, z, y);
 }
@@ -459,19 +468,19 @@ static void set_reference(const srv_cycle *cy, srv_cycle_mode *mb, const double 
  * bound rows Bt, 4 stored column by column; padding rows zero) and *bu =
  * b_u . |z - z_u| (the torque bound row), with |z - r| taken relative to
  * the rigid motion (tr: t with the rigid part |z_0 - r_0| in slot 0). All
- * vectors hold SRV_CPAD values, zero beyond N. The bounds carry their own
+ * vectors hold CP = cpad values, zero beyond N. The bounds carry their own
  * rounding allowance, but both forms keep one order: *bu lane-wise over
- * the blocks of 4 (lane l sums the entries l, l + 4, l + 8), then (l0 + l1)
+ * the blocks of 4 (lane l sums the entries l, l + 4, ...), then (l0 + l1)
  * + (l2 + l3); be[q] over j = 0..N-1. Returns 1 when every be[q] (1 +
  * SAFETY) < dlim[q] (lanes beyond nsw: limit +inf, 0 < inf; NaN fails). */
 static inline __attribute__((always_inline)) int bound_body(const double *Bt, const double *dlim, const double *b_u,
                                                             const double *zr, const double *zu, const double *z,
-                                                            const double *tr, int N, double *bu) {
+                                                            const double *tr, int N, int CP, double *bu) {
   double ar[SRV_CPAD];
   double d0r = z[0] - zr[0], d0u = z[0] - zu[0];
 #ifdef DYNACC_PORTABLE
   double su[4] = {0, 0, 0, 0}, se[4] = {0, 0, 0, 0};
-  for (int c = 0; c < SRV_CPAD; c += 4)
+  for (int c = 0; c < CP; c += 4)
     for (int l = 0; l < 4; l++) {
       int i = c + l;
       double dr = (z[i] - zr[i]) - d0r * tr[i], du = (z[i] - zu[i]) - d0u * tr[i];
@@ -487,7 +496,7 @@ static inline __attribute__((always_inline)) int bound_body(const double *Bt, co
 #else
   const v4u mag = {~0ULL >> 1, ~0ULL >> 1, ~0ULL >> 1, ~0ULL >> 1}; /* |v|: the sign bit cleared, as fabs */
   v4d su = {0, 0, 0, 0};
-  for (int c = 0; c < SRV_CPAD; c += 4) {
+  for (int c = 0; c < CP; c += 4) {
     v4d zc, tc, rc, uc, bc;
     LOAD4(zc, z + c);
     LOAD4(tc, tr + c);
@@ -514,9 +523,12 @@ static inline __attribute__((always_inline)) int bound_body(const double *Bt, co
 
 SRV_CLONED static int bound_sums(const double *Bt, const double *dlim, const double *b_u, const double *zr,
                                  const double *zu, const double *z, const double *tr, int N, double *bu) {
-  if (N == 9) return bound_body(Bt, dlim, b_u, zr, zu, z, tr, 9, bu);
-  if (N == 11) return bound_body(Bt, dlim, b_u, zr, zu, z, tr, 11, bu);
-  return bound_body(Bt, dlim, b_u, zr, zu, z, tr, N, bu);
+  /* N is 9 or 11 (linear, rotary), 10 or 12 with the load disturbance: the padding
+   * (N + 4) & ~3 a constant in each copy, so that every one is unrolled */
+  if (N == 9) return bound_body(Bt, dlim, b_u, zr, zu, z, tr, 9, 12, bu);
+  if (N == 11) return bound_body(Bt, dlim, b_u, zr, zu, z, tr, 11, 12, bu);
+  if (N == 10) return bound_body(Bt, dlim, b_u, zr, zu, z, tr, 10, 12, bu);
+  return bound_body(Bt, dlim, b_u, zr, zu, z, tr, 12, 16, bu);
 }
 
 /* Bound checks against the mode's references: the change of every checked
@@ -535,7 +547,7 @@ static int bounded(const srv_cycle *cy, const srv_cycle_mode *mb, const double *
 
 /* Is the state in the cycle state z inside the closed region of every
  * switching element (as srv_elem_inside decides; NaN is outside)? A
- * friction element reads z[SRV_CPAD - 1], which is zero, as its second
+ * friction element reads z[cpad - 1], which is zero, as its second
  * term (x - 0 = x, the same value). */
 static int start_inside(const srv_cycle *cy, const double *z, const int *region) {
   int ok = 1;
@@ -558,12 +570,13 @@ static inline void copy_state(double *dst, const double *src, int n) {
     memcpy(dst, src, sizeof(double) * n);
 }
 
-/* Cycle state zeta of position cycle k from x and the controller. The
+/* Cycle state zeta of position cycle k from x, the controller and the load
+ * disturbance dist (with nd). The
  * setpoints are srv_ctrl_speed_setpoint at samples k kps (wA) and k kps +
  * kps - 1 (wB) with one division: with delay = dq kps + d, wB is the
  * setpoint of position cycle k - dq, wA (d > 0) the one before (0 before
- * the first). */
-static void cycle_state(const srv_cycle *cy, const srv_ctrl *c, long k, const double *x, double *z) {
+ * the first). Zero from N to cpad. */
+static void cycle_state(const srv_cycle *cy, const srv_ctrl *c, long k, const double *x, double dist, double *z) {
   int n = cy->n;
   long m = k - cy->dq;
   double wA = 0, wB = 0;
@@ -577,7 +590,9 @@ static void cycle_state(const srv_cycle *cy, const srv_ctrl *c, long k, const do
   z[n + 1] = wA;
   z[n + 2] = wB;
   z[n + 3] = 1.0;
-  for (int j = n + 4; j < SRV_CPAD; j++) z[j] = 0.0;
+  z[n + 4] = dist; /* without the disturbance (N = n + 4) the zeros below overwrite it */
+  int N = cy->N; /* zeros from N to cpad (at most 4, within SRV_CPAD) */
+  z[N] = z[N + 1] = z[N + 2] = z[N + 3] = 0.0;
 }
 
 /* One product gives the new state and the new integral. The elements and
@@ -586,12 +601,12 @@ static void cycle_state(const srv_cycle *cy, const srv_ctrl *c, long k, const do
  * torque bound is tested against the lower of the limit and *max_torque:
  * below both, no command clamps and the largest |u_i| would not raise
  * *max_torque, so the rows are not needed. */
-int srv_cycle_try(srv_cycle *cy, srv_plant *p, srv_ctrl *c, long k, double *x, const int *region,
+int srv_cycle_try(srv_cycle *cy, srv_plant *p, srv_ctrl *c, long k, double *x, double d, const int *region,
                   double *max_torque) {
   if (!cy->enabled) return 0;
   int n = cy->n;
   double z[SRV_CPAD], y[SRV_NMAX + 4], dist[SRV_NELEM], um = -1;
-  cycle_state(cy, c, k, x, z);
+  cycle_state(cy, c, k, x, d, z);
   if (!start_inside(cy, z, region)) return 0;
   srv_cycle_mode *mb = mode_block(cy, p, region, srv_mode_index(p, region));
   double ulim = *max_torque < cy->umax ? *max_torque : cy->umax;

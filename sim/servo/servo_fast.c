@@ -1,6 +1,7 @@
 /* Fast integrator: exact discretisation of the piecewise-affine plant.
  *
- * Within a mode z(t) = expm(M t) z(0) exactly (z = [x; u; 1], u held). The
+ * Within a mode z(t) = expm(M t) z(0) exactly (z = [x; u; 1], or [x; u; 1; d]
+ * with the load disturbance d; u and d held). The
  * map for a whole speed-controller step is computed once per mode and cached.
  * When the state at the end of the step has left its mode, the step is
  * scanned at quarter points for the first sub-interval in which an element
@@ -60,7 +61,7 @@ static void settle(const srv_plant *p, const double *x, int *region, long *nswit
 /* Rows 0..n-1 of expm(M t): the map z(0) -> x(t). */
 static void map_at(const srv_plant *p, const double *M, double t, double *Phi) {
   double E[SRV_ZMAX * SRV_ZMAX];
-  int w = p->n + 2;
+  int w = p->w;
   srv_expm(M, w, t, E);
   memcpy(Phi, E, sizeof(double) * p->n * w);
 }
@@ -70,7 +71,7 @@ const double *srv_step_map(srv_plant *p, const int *region) {
   double *Phi = p->step_map[idx];
   if (!Phi) {
     double M[SRV_ZMAX * SRV_ZMAX];
-    Phi = p->step_pool + (size_t)idx * p->n * (p->n + 2);
+    Phi = p->step_pool + (size_t)idx * p->n * p->w;
     srv_system(p, region, M);
     map_at(p, M, p->h_cache, Phi);
     p->step_map[idx] = Phi;
@@ -78,8 +79,7 @@ const double *srv_step_map(srv_plant *p, const int *region) {
   return Phi;
 }
 
-static void apply(const double *Phi, int n, const double *z, double *x) {
-  int w = n + 2;
+static void apply(const double *Phi, int n, int w, const double *z, double *x) {
   for (int i = 0; i < n; i++) {
     const double *row = Phi + i * w;
     double s = 0;
@@ -88,7 +88,7 @@ static void apply(const double *Phi, int n, const double *z, double *x) {
   }
 }
 
-/* One stretch of a step: mode `region` (matrix M), start z = [x; u; 1], and
+/* One stretch of a step: mode `region` (matrix M), start z = [x; u; 1 (; d)], and
  * the states x(t) computed on it so far (the last MEMO, by time). */
 typedef struct span {
   srv_plant *p;
@@ -120,7 +120,7 @@ static const double *levels(span *s, int *J) {
   int idx = srv_mode_index(p, s->region);
   srv_switch_slot *sl = &p->sw_slot[idx % SRV_QSLOTS];
   if (sl->levels_mode != idx) {
-    sl->deepest = srv_expm_levels(s->M, p->n + 2, p->h_cache, SRV_TLEV_MAX, sl->levels);
+    sl->deepest = srv_expm_levels(s->M, p->w, p->h_cache, SRV_TLEV_MAX, sl->levels);
     sl->levels_mode = idx;
   }
   *J = sl->deepest;
@@ -134,14 +134,14 @@ static const double *levels(span *s, int *J) {
  * series on the vector, summed until its terms no longer change the sum. */
 static void propagate(const srv_plant *p, const double *M, const double *L, int J, const double *z, double t,
                       double *x) {
-  int n = p->n, w = n + 2;
+  int n = p->n, w = p->w;
   double v[SRV_ZMAX], y[SRV_ZMAX], term[SRV_ZMAX], r = t;
   memcpy(v, z, sizeof(double) * w);
   for (int j = 0; j <= J && r > 0; j++) {
     double hj = ldexp(p->h_cache, -j);
     if (r < hj) continue;
     const double *E = L + (size_t)j * w * w;
-    for (int i = 0; i < n; i++) { /* rows n, n+1 of a level are those of the identity */
+    for (int i = 0; i < n; i++) { /* rows n.. of a level are those of the identity */
       double sum = 0;
       for (int k = 0; k < w; k++) sum += E[i * w + k] * v[k];
       y[i] = sum;
@@ -154,7 +154,7 @@ static void propagate(const srv_plant *p, const double *M, const double *L, int 
   memcpy(term, v, sizeof(double) * w);
   for (int k = 1; k < TAYLOR_MAX; k++) {
     double big = 0, size = 0;
-    for (int i = 0; i < n; i++) { /* rows n, n+1 of M are zero */
+    for (int i = 0; i < n; i++) { /* rows n.. of M are zero */
       double sum = 0;
       for (int c = 0; c < w; c++) sum += M[i * w + c] * term[c];
       y[i] = sum * r / k;
@@ -165,7 +165,7 @@ static void propagate(const srv_plant *p, const double *M, const double *L, int 
       big = fmax(big, fabs(y[i]));
       size = fmax(size, fabs(x[i]));
     }
-    term[n] = term[n + 1] = 0.0;
+    term[n] = term[n + 1] = term[w - 1] = 0.0; /* the held inputs and the 1 (w - 1: d, or the 1 again) */
     if (!(big > 1e-18 * size)) break;
   }
 }
@@ -185,7 +185,7 @@ static void state_at(span *s, double t, double *x) {
   } else {
     double Phi[SRV_NMAX * SRV_ZMAX];
     map_at(s->p, s->M, t, Phi);
-    apply(Phi, n, s->z, x);
+    apply(Phi, n, s->p->w, s->z, x);
   }
   memo_put(s, t, x);
 }
@@ -197,7 +197,7 @@ static void state_at(span *s, double t, double *x) {
  * bit): only the three-quarter point takes a matrix exponential of its own. */
 static const double *scan_maps(span *s) {
   srv_plant *p = s->p;
-  int idx = srv_mode_index(p, s->region), w = p->n + 2;
+  int idx = srv_mode_index(p, s->region), w = p->w;
   srv_switch_slot *sl = &p->sw_slot[idx % SRV_QSLOTS];
   double *Q = sl->scan;
   if (sl->scan_mode != idx) {
@@ -280,7 +280,7 @@ static void first_interval(span *s, double left, double *ta, double *tb, double 
   for (int i = 1; i < SCAN_POINTS; i++) {
     double t = left * i / SCAN_POINTS;
     if (Q) {
-      apply(Q + (size_t)(i - 1) * SRV_QMAP, p->n, s->z, xb);
+      apply(Q + (size_t)(i - 1) * SRV_QMAP, p->n, p->w, s->z, xb);
       memo_put(s, t, xb);
     } else {
       state_at(s, t, xb);
@@ -301,12 +301,13 @@ static void first_interval(span *s, double left, double *ta, double *tb, double 
  * s = (t - ta) / W: D[k] = M^k z(ta) W^k / k!, so x(ta + s W) = sum D[k] s^k.
  * Returns the number of terms, or 0 when the series has not converged to
  * rounding within TAYLOR_MAX terms (then the exact guard is used). */
-static int taylor(const srv_plant *p, const double *M, const double *xa, double u, double W, double *D) {
-  int w = p->n + 2, small_prev = 0;
+static int taylor(const srv_plant *p, const double *M, const double *xa, const double *z, double W, double *D) {
+  int w = p->w, small_prev = 0;
   double scale = 0;
   memcpy(D, xa, sizeof(double) * p->n);
-  D[p->n] = u;
-  D[p->n + 1] = 1.0;
+  D[p->n] = z[p->n]; /* the held inputs u (, d) and the 1 (w - 1: d, or the 1 again) */
+  D[p->n + 1] = z[p->n + 1];
+  D[w - 1] = z[w - 1];
   for (int i = 0; i < p->n; i++) scale = fmax(scale, fabs(D[i]));
   for (int k = 1; k < TAYLOR_MAX; k++) {
     const double *prev = D + (k - 1) * w;
@@ -354,13 +355,13 @@ static double earliest(span *s, double ta, double tb, const double *xa, const do
                        int *side_out) {
   const srv_plant *p = s->p;
   double best = tb, D[TAYLOR_MAX * SRV_ZMAX], c[TAYLOR_MAX];
-  int K = -1, w = p->n + 2;
+  int K = -1, w = p->w;
   *e_out = -1;
   for (int e = 0; e < p->nelem; e++) {
     double thr, t;
     int side = outside(p, e, s->region[e], xb, &thr);
     if (!side) continue;
-    if (K < 0) K = taylor(p, s->M, xa, s->z[p->n], tb - ta, D);
+    if (K < 0) K = taylor(p, s->M, xa, s->z, tb - ta, D);
     if (K > 0) {
       for (int k = 0; k < K; k++) c[k] = srv_elem_value(p, e, D + k * w);
       t = ta + (tb - ta) * locate_poly(c, K, side, thr, tol / (tb - ta));
@@ -386,8 +387,8 @@ static int all_inside(const srv_plant *p, const int *region, const double *x) {
   return 1;
 }
 
-int srv_fast_step(srv_plant *p, double *x, int *region, double u, double h, double event_tol, long *nswitch,
-                  dyn_err *err) {
+int srv_fast_step(srv_plant *p, double *x, int *region, double u, double d, double h, double event_tol,
+                  long *nswitch, dyn_err *err) {
   int n = p->n;
   double left = h, z[SRV_ZMAX], x1[SRV_NMAX];
   span sp;
@@ -396,8 +397,9 @@ int srv_fast_step(srv_plant *p, double *x, int *region, double u, double h, doub
     memcpy(z, x, sizeof(double) * n);
     z[n] = u;
     z[n + 1] = 1.0;
+    z[n + 2] = d; /* read only when p->nd (w = n + 3); z has room for it either way */
     if (left == p->h_cache) {
-      apply(srv_step_map(p, region), n, z, x1);
+      apply(srv_step_map(p, region), n, p->w, z, x1);
       if (all_inside(p, region, x1)) {
         memcpy(x, x1, sizeof(double) * n);
         return DYN_OK;

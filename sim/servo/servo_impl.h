@@ -4,9 +4,14 @@
  * x[2b+1] (body 0 = motor, the last body = load), and the motor torque
  * x[n-1] (current-loop state). The torque command u is held over a step
  * (zero-order hold). In every mode the plant is affine:
- *     x' = A x + B u + c,
- * written as the augmented (n+2)x(n+2) matrix M acting on z = [x; u; 1]
- * (rows n and n+1 zero), so that z(t) = expm(M t) z(0).
+ *     x' = A x + B u + c (+ E d),
+ * written as the augmented w x w matrix M acting on z = [x; u; 1] (w = n+2,
+ * rows n and n+1 zero), so that z(t) = expm(M t) z(0). A plant built with
+ * the load disturbance (nd = 1: sim_servo_opts.load given) has one more held
+ * input, the external force / torque d on the load body, E = e_v / m_load
+ * (v the load's speed): z = [x; u; 1; d], w = n+3, row n+2 zero as well.
+ * Without it (nd = 0) every matrix, map and operation is the one of the
+ * plant without a disturbance.
  *
  * Switching elements: friction on a body (regions v < -fv, |v| <= fv, v > fv)
  * and transmissions (regions delta < -gap/2, gap, delta > gap/2). The mode is
@@ -20,7 +25,7 @@
 #include "dynacc/sim/servo/servo.h"
 
 #define SRV_NMAX 7                 /* states: rotary 3 bodies * 2 + torque */
-#define SRV_ZMAX (SRV_NMAX + 2)    /* augmented with u and 1 */
+#define SRV_ZMAX (SRV_NMAX + 3)    /* augmented with u, 1 and the load disturbance d */
 #define SRV_NELEM 5                /* <= 3 friction + 2 transmissions */
 #define SRV_OSC_MAX 64             /* largest osc_reversals */
 #define SRV_QUARTERS 3             /* inner scan points of a step with a switch */
@@ -50,16 +55,18 @@ typedef struct srv_switch_slot {
   int levels_mode;        /* mode whose squaring levels are in `levels`; -1 none yet */
   int deepest;            /* deepest level j in `levels`; -1: more than SRV_TLEV_MAX, not used */
   double *scan;           /* SRV_QUARTERS maps to the scan points t_i = i h_cache / (SRV_QUARTERS + 1),
-                           * i = 1..SRV_QUARTERS: rows 0..n-1 of expm(M t_i) (z(0) -> x(t_i)), n x (n+2)
+                           * i = 1..SRV_QUARTERS: rows 0..n-1 of expm(M t_i) (z(0) -> x(t_i)), n x w
                            * row-major, map i - 1 at scan + (i - 1) SRV_QMAP */
-  double *levels;         /* the squaring levels expm(M h_cache 2^-j), j = 0..deepest: full (n+2) x (n+2)
-                           * row-major matrices, level j at levels + j (n+2)^2 (room for SRV_TLEV_MAX + 1) */
+  double *levels;         /* the squaring levels expm(M h_cache 2^-j), j = 0..deepest: full w x w
+                           * row-major matrices, level j at levels + j w^2 (room for SRV_TLEV_MAX + 1) */
 } srv_switch_slot;
 
 #define SRV_QMAP (SRV_NMAX * SRV_ZMAX) /* doubles per scan-point map in srv_switch_slot.scan */
 
 typedef struct srv_plant {
   int n, nbody, rotary;
+  int nd;                /* 1: the load disturbance d is an input (z = [x; u; 1; d]), 0: none */
+  int w;                 /* augmented size n + 2 + nd */
   int axis;              /* SIM_X .. SIM_B, for messages */
   double inertia[3], damping[3];
   double t_current;
@@ -71,9 +78,9 @@ typedef struct srv_plant {
   int can_switch[SRV_NELEM];
   int nmodes;             /* 3^nelem */
   double h_cache;         /* step of the cached maps (s) */
-  double **step_map;      /* per mode: rows 0..n-1 of expm(M h_cache), the map [x; u; 1] -> x of one
-                           * speed-controller step, n x (n+2) row-major (in step_pool); NULL until built */
-  double *step_pool;      /* storage of the step maps, n (n+2) doubles per mode (not zeroed: a map is
+  double **step_map;      /* per mode: rows 0..n-1 of expm(M h_cache), the map z -> x of one
+                           * speed-controller step, n x w row-major (in step_pool); NULL until built */
+  double *step_pool;      /* storage of the step maps, n w doubles per mode (not zeroed: a map is
                            * read only once built, and a zeroed block for all 3^nelem modes is ~120 KB
                            * of fresh pages per axis) */
   srv_switch_slot sw_slot[SRV_QSLOTS]; /* maps of recently switching modes (srv_plant_init: empty) */
@@ -81,9 +88,9 @@ typedef struct srv_plant {
 } srv_plant;
 
 /* Builds the plant of axis a (rotary or linear) and allocates the map cache
- * for steps of h. Checks the mechanical parameters (DYN_EINVAL, naming the
- * axis). */
-int srv_plant_init(srv_plant *p, const sim_axis *a, int axis, double h, dyn_err *err);
+ * for steps of h; nd = 1 with the load disturbance as an input, 0 without.
+ * Checks the mechanical parameters (DYN_EINVAL, naming the axis). */
+int srv_plant_init(srv_plant *p, const sim_axis *a, int axis, double h, int nd, dyn_err *err);
 void srv_plant_free(srv_plant *p);
 
 /* The index of mode `region` (0 .. nmodes-1; inline: taken once per cycle). */
@@ -93,7 +100,7 @@ static inline int srv_mode_index(const srv_plant *p, const int *region) {
   return idx;
 }
 
-/* Augmented matrix M (row-major, (n+2)x(n+2)) of the mode `region`. */
+/* Augmented matrix M (row-major, w x w) of the mode `region`. */
 void srv_system(const srv_plant *p, const int *region, double *M);
 
 /* Value of element e (a speed or a twist) and the bounds of its middle region. */
@@ -130,20 +137,21 @@ int srv_expm_squarings(const double *A, int n, double t);
  * smax; L must hold (smax + 1) n n doubles. */
 int srv_expm_levels(const double *A, int n, double t, int smax, double *L);
 
-/* Rows 0..n-1 of expm(M h_cache) of the mode `region` (the map [x; u; 1] ->
- * x of one speed-controller step), computed on first use and cached. */
+/* Rows 0..n-1 of expm(M h_cache) of the mode `region` (the map z -> x of
+ * one speed-controller step, n x w), computed on first use and cached. */
 const double *srv_step_map(srv_plant *p, const int *region);
 
 /* Fast integrator: advances x (and the mode) by h with the torque command u
- * held. Counts mode switches in *nswitch. */
-int srv_fast_step(srv_plant *p, double *x, int *region, double u, double h, double event_tol, long *nswitch,
-                  dyn_err *err);
+ * and the load disturbance d held (d is not read when p->nd = 0). Counts
+ * mode switches in *nswitch. */
+int srv_fast_step(srv_plant *p, double *x, int *region, double u, double d, double h, double event_tol,
+                  long *nswitch, dyn_err *err);
 
-/* CVODES integrator of the same plant. */
+/* CVODES integrator of the same plant (d as in srv_fast_step). */
 typedef struct srv_cv srv_cv;
 int srv_cv_create(srv_cv **cv, srv_plant *p, const double *x0, double t0, double rtol, double atol, long max_steps,
                   dyn_err *err);
-int srv_cv_step(srv_cv *cv, double *x, int *region, double u, double h, long *nswitch, dyn_err *err);
+int srv_cv_step(srv_cv *cv, double *x, int *region, double u, double d, double h, long *nswitch, dyn_err *err);
 void srv_cv_free(srv_cv **cv);
 
 /* ---- controller ------------------------------------------------------- */
@@ -183,15 +191,17 @@ int srv_first_dir(const double *s, int stride, int n);
 
 /* ---- combined map of one position-control cycle (sim/servo/servo_cycle.c) ---- */
 
-#define SRV_CMAX (SRV_NMAX + 4)   /* cycle state zeta = [x; S; wA; wB; 1] */
-#define SRV_CPAD ((SRV_CMAX + 3) & ~3) /* a cycle state padded with zeros to whole blocks of 4 */
+#define SRV_CMAX (SRV_NMAX + 5)   /* cycle state zeta = [x; S; wA; wB; 1] (+ d with the disturbance) */
+#define SRV_CPAD ((SRV_CMAX + 4) & ~3) /* a cycle state padded with zeros to whole blocks of 4, at least one
+                                        * zero beyond it (srv_cycle.cpad: the padding a cycle uses) */
 #define SRV_KPS_MAX 64            /* longest cycle (speed samples) with a combined map */
 #define SRV_CYCLE_SLOTS 32        /* mode blocks kept at once; a further mode replaces the oldest */
 
 /* Per mode, the kps speed-loop sub-steps of one position cycle with the
  * unsaturated PI in the loop are one linear map of zeta = [x; S; wA; wB; 1]
  * (wA the speed setpoint of the sub-steps before the dead-time boundary d,
- * wB of the others). A mode's block (srv_cycle_mode) holds the combined map
+ * wB of the others), with the load disturbance zeta = [x; S; wA; wB; 1; d]
+ * (d is held over the whole position cycle). A mode's block (srv_cycle_mode) holds the combined map
  * (rows x and S), the check rows (per sub-step i the torque command u_i and
  * the value of every switching element at the end of sub-step i), the bound
  * rows (per checked quantity, every element and the torque, the largest
@@ -234,7 +244,9 @@ typedef struct srv_cycle_mode {
 
 typedef struct srv_cycle {
   int enabled;            /* 0: kps too large (or nsw > 4), every cycle takes the sub-step path */
-  int n, N, kps, d;       /* states, cycle-state size n+4, sub-steps, first sub-step with wB */
+  int n, N, kps, d;       /* states, cycle-state size n+4+nd, sub-steps, first sub-step with wB */
+  int nd;                 /* the plant's: 1 with the load disturbance (zeta[n+4] = d) */
+  int cpad;               /* N padded to whole blocks of 4 with at least one zero: (N + 4) & ~3 (12 or 16) */
   int nsw, sw[SRV_NELEM]; /* switching elements (can_switch) */
   int nchk;               /* check rows per sub-step: 1 + nsw */
   double kvp, ti, Ts;
@@ -266,14 +278,15 @@ typedef struct srv_cycle {
 int srv_cycle_init(srv_cycle *cy, const srv_plant *p, const srv_ctrl *c, dyn_err *err);
 void srv_cycle_free(srv_cycle *cy);
 
-/* Tries position cycle k (speed samples k*kps .. k*kps+kps-1) with the
- * combined map of the current mode: taken (returns 1: x, c->S advanced,
+/* Tries position cycle k (speed samples k*kps .. k*kps+kps-1, load
+ * disturbance d held over it; not read when cy->nd = 0) with the combined
+ * map of the current mode: taken (returns 1: x, c->S advanced,
  * *max_torque raised to the largest |u_i|) only if no torque command
  * saturates and every switching element stays inside its region (with a
  * rounding margin) at the end of every sub-step, i.e. exactly when the
  * sub-step path would neither clamp nor switch. Otherwise returns 0 and
  * changes nothing. */
-int srv_cycle_try(srv_cycle *cy, srv_plant *p, srv_ctrl *c, long k, double *x, const int *region,
+int srv_cycle_try(srv_cycle *cy, srv_plant *p, srv_ctrl *c, long k, double *x, double d, const int *region,
                   double *max_torque);
 
 #endif

@@ -62,7 +62,7 @@ static void build_rotary(srv_plant *p, const sim_axis *a) {
   p->trans[1] = (srv_trans){1, 2, 1.0 / rw, a->mesh_stiffness, a->mesh_damping, 0.5 * a->backlash};
 }
 
-int srv_plant_init(srv_plant *p, const sim_axis *a, int axis, double h, dyn_err *err) {
+int srv_plant_init(srv_plant *p, const sim_axis *a, int axis, double h, int nd, dyn_err *err) {
   memset(p, 0, sizeof *p);
   int rc = check_axis(a, axis, err);
   if (rc) return rc;
@@ -73,6 +73,8 @@ int srv_plant_init(srv_plant *p, const sim_axis *a, int axis, double h, dyn_err 
   else
     build_linear(p, a);
   p->n = 2 * p->nbody + 1;
+  p->nd = nd ? 1 : 0;
+  p->w = p->n + 2 + p->nd;
   p->t_current = a->t_current;
   p->encoder = a->encoder;
   p->nfric = p->nbody;
@@ -83,7 +85,7 @@ int srv_plant_init(srv_plant *p, const sim_axis *a, int axis, double h, dyn_err 
     p->nmodes *= 3;
   }
   p->h_cache = h;
-  int w = p->n + 2;
+  int w = p->w;
   size_t lev = (size_t)(SRV_TLEV_MAX + 1) * w * w, per_slot = SRV_QUARTERS * SRV_QMAP + lev;
   p->step_pool = malloc(sizeof *p->step_pool * (size_t)p->nmodes * p->n * w);
   p->step_map = calloc((size_t)p->nmodes, sizeof *p->step_map);
@@ -115,7 +117,7 @@ void srv_plant_free(srv_plant *p) {
 /* Adds the transmission force of t (mode region r) to the speed rows of its
  * two bodies. */
 static void add_trans(const srv_plant *p, const srv_trans *t, int r, double *M) {
-  int w = p->n + 2;
+  int w = p->w;
   if (t->half_gap > 0 && r == 1) return; /* in the gap: no force */
   double sigma = t->half_gap > 0 ? (r == 2 ? 1.0 : -1.0) : 0.0;
   double fx[SRV_ZMAX] = {0};
@@ -132,7 +134,7 @@ static void add_trans(const srv_plant *p, const srv_trans *t, int r, double *M) 
 }
 
 static void add_fric(const srv_plant *p, const srv_fric *f, int r, double *M) {
-  int w = p->n + 2, row = 2 * f->body + 1;
+  int w = p->w, row = 2 * f->body + 1;
   double J = p->inertia[f->body];
   if (f->f <= 0) return;
   if (r == 1)
@@ -142,7 +144,7 @@ static void add_fric(const srv_plant *p, const srv_fric *f, int r, double *M) {
 }
 
 void srv_system(const srv_plant *p, const int *region, double *M) {
-  int n = p->n, w = n + 2;
+  int n = p->n, w = p->w;
   memset(M, 0, sizeof(double) * w * w);
   for (int b = 0; b < p->nbody; b++) {
     M[(2 * b) * w + 2 * b + 1] = 1.0;
@@ -153,6 +155,8 @@ void srv_system(const srv_plant *p, const int *region, double *M) {
   M[(n - 1) * w + n] = 1.0 / p->t_current;
   for (int e = 0; e < p->nfric; e++) add_fric(p, &p->fric[e], region[e], M);
   for (int e = 0; e < p->ntrans; e++) add_trans(p, &p->trans[e], region[p->nfric + e], M);
+  /* the load disturbance: a force (torque) d on the load body, column n + 2 */
+  if (p->nd) M[(2 * (p->nbody - 1) + 1) * w + n + 2] = 1.0 / p->inertia[p->nbody - 1];
 }
 
 double srv_elem_value(const srv_plant *p, int e, const double *x) {

@@ -8,7 +8,9 @@
  * piecewise linear (Coulomb friction is regularised linearly, backlash is a
  * dead zone), so between two speed-controller samples the plant is solved
  * exactly in each linear mode (SIM_SERVO_FAST); SIM_SERVO_CVODES integrates the
- * same equations with SUNDIALS CVODES as a reference. */
+ * same equations with SUNDIALS CVODES as a reference. An external load
+ * disturbance (sim_servo_opts.load: the cutting force's reaction on the
+ * table) is one more input of the plant, held over each position cycle. */
 #ifndef SIM_SERVO_H
 #define SIM_SERVO_H
 
@@ -42,8 +44,12 @@ typedef struct sim_servo_diag {
 /* Maps kept from one sim_servo_follow call to the next (sim_servo_cache_create):
  * the exact plant maps of every mode visited and the combined cycle maps,
  * per axis, reused while the axis' parameters and the controller cycles are
- * the same (otherwise rebuilt). The passes of one run share them. Results
- * are bit-identical with and without a cache. Not for two calls at once. */
+ * the same and the call has a load disturbance (sim_servo_opts.load) if the
+ * previous one had (otherwise rebuilt: the plant with the disturbance input
+ * has maps of its own; a caller that disturbs only some passes may pass an
+ * all-zero load on the others to keep them). The passes of one run share
+ * them. Results are bit-identical with and without a cache. Not for two
+ * calls at once. */
 typedef struct sim_servo_cache sim_servo_cache;
 
 typedef struct sim_servo_opts {
@@ -67,6 +73,17 @@ typedef struct sim_servo_opts {
   double osc_window;      /* ... within this time, s, mean the axis oscillates (default 1) */
   sim_servo_diag *diag;   /* out, may be NULL: SIM_NAXES entries, filled by sim_servo_follow */
   sim_servo_cache *cache; /* may be NULL (default): maps kept across calls, see sim_servo_cache */
+  const sim_traj *load;   /* external load disturbance, may be NULL (default: none, the results are those
+                           * of a run without this field bit for bit). Else one sample per position-control
+                           * setpoint: load->n = (cmd->n - 1) * (cmd->dt / posctrl_cycle) + 1 (setpoint's n),
+                           * load->dt = posctrl_cycle, and load->q[i*SIM_NAXES + ax] the force (N, linear
+                           * axes) or torque (N m, rotary axes) acting on axis ax's load (table / slide)
+                           * during position cycle i: zero-order held from setpoint instant i to i+1 (the
+                           * last sample is not used), positive = pushing the load in the +axis direction.
+                           * load->u is not read. It acts on the load body of the plant, between the
+                           * transmission's stiffness and the load's friction, and the cascade rejects it
+                           * (docs/servo-model.md, "Load disturbance"); ideal and masked-out axes ignore it.
+                           * Every value must be finite. */
 } sim_servo_opts;
 
 #define SIM_SERVO_EVENT_TOL_DEFAULT 1e-12
@@ -79,7 +96,7 @@ typedef struct sim_servo_opts {
 #define SIM_SERVO_OSC_REVERSALS_DEFAULT 8
 #define SIM_SERVO_OSC_WINDOW_DEFAULT 1.0
 
-/* Fills *opts with the defaults above (all axes, fast integrator, not ideal, no cache). */
+/* Fills *opts with the defaults above (all axes, fast integrator, not ideal, no cache, no load). */
 void sim_servo_opts_init(sim_servo_opts *opts);
 
 /* An empty cache for opts->cache (DYN_EINVAL for NULL c, DYN_ENOMEM); free
@@ -105,18 +122,24 @@ void sim_servo_cache_free(sim_servo_cache **c);
  *
  * Initial state: every axis at rest at the first command, in equilibrium (no
  * force in the transmission, integrators empty), backlash taken up in the
- * direction of the axis' first motion (positive if it never moves).
+ * direction of the axis' first motion (positive if it never moves). A load
+ * disturbance is not part of that equilibrium: a non-zero load->q at
+ * sample 0 acts as a step at t = 0.
  *
  * Returns DYN_OK;
  *   DYN_EINVAL   NULL m/cmd/act, fewer than 2 commands, non-finite commands,
  *                cycles that are not whole multiples of each other,
- *                non-positive mechanical parameters of a simulated axis;
+ *                non-positive mechanical parameters of a simulated axis,
+ *                a load disturbance with the wrong n or dt, NULL q or a
+ *                non-finite value (the message names the field: load.n,
+ *                load.dt, load.q);
  *   DYN_EUNSTABLE an axis diverged (following error beyond the bound of the
  *                options, or a non-finite state) or oscillates (the torque
  *                command bangs between its limits, osc_reversals reversals
  *                within osc_window: the limit cycle an unstable loop settles
  *                into under the torque limit): the message names the axis,
- *                the time, the error and the parameter that is likely at fault;
+ *                the time, the error and the parameter that is likely at fault
+ *                (or the load disturbance, when torque_max cannot hold it);
  *   DYN_ESOLVER  CVODES failed, or too many mode switches in one step;
  *   DYN_ENOMEM.
  * No output ever holds NaN. With several failing axes the lowest axis index
