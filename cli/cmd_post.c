@@ -22,12 +22,13 @@ static const char usage[] =
     "                    0.5 mm) of tool-tip path and the axis positions from the inverse kinematics,\n"
     "                    pass,u,x,y,z,i,j,k,X,Y,Z,A,B (mm, deg)\n"
     "  --format mpf      a SINUMERIK 840D part program: G1 blocks within the chord tolerance,\n"
-    "                    G642 with CTOL/OTOL, SOFT, FFWOF, machine axes with inverse-time feed G93\n"
+    "                    G642 with CTOL/OTOL, SOFT or BRISK, FFWOF or FFWON, machine axes, G93\n"
     "                    (docs/part-program.md)\n"
-    "  --tol-mm MM       chord tolerance of the tool tip (default 0.005 mm)\n"
-    "  --otol-deg DEG    tolerance of the tool axis (default 0.05 deg)\n"
+    "  --tol-mm MM       chord tolerance of the tool tip (default: the case's program.chord_tol_mm)\n"
+    "  --otol-deg DEG    tolerance of the tool axis (default: program.orient_tol_deg)\n"
     "  --traori          tool tip and orientation vector (A3 B3 C3) under TRAORI, feed at the tip (G94)\n"
-    "  --brisk, --ffw    BRISK instead of SOFT, FFWON instead of FFWOF\n"
+    "  --brisk, --ffw    BRISK instead of SOFT, FFWON instead of FFWOF (default: the case's\n"
+    "                    program.smoothing; FFWON when an axis of the case has feedforward, ffw > 0)\n"
     "  --clearance-mm MM approach and retract along the tool axis above the piece (default 10 mm)\n";
 
 typedef struct post_text {
@@ -109,7 +110,7 @@ int cmd_post(int argc, char **argv) {
   post_args a = {.piece = SIM_PIECE_S, .step = 0.5e-3};
   sim_blocks_opts_init(&a.blocks);
   io_mpf_opts_init(&a.mpf_opts);
-  int c, rc = 0, mpf_only = 0;
+  int c, rc = 0, mpf_only = 0, tol_given = 0, otol_given = 0, brisk_given = 0, ffw_given = 0;
   double v;
   opterr = 0;
   optind = 1;
@@ -125,19 +126,19 @@ int cmd_post(int argc, char **argv) {
       case O_FORMAT: rc = parse_format(optarg, &a.mpf); break;
       case O_TOL:
         rc = cli_parse_double("post", "--tol-mm", optarg, 0.0001, 1, &v);
-        a.blocks.tol = v * 1e-3, mpf_only = 1;
+        a.blocks.tol = v * 1e-3, mpf_only = tol_given = 1;
         break;
       case O_OTOL:
         rc = cli_parse_double("post", "--otol-deg", optarg, 0.001, 10, &v);
-        a.blocks.otol = v * M_PI / 180, mpf_only = 1;
+        a.blocks.otol = v * M_PI / 180, mpf_only = otol_given = 1;
         break;
       case O_CLEAR:
         rc = cli_parse_double("post", "--clearance-mm", optarg, 0.1, 1000, &v);
         a.mpf_opts.clearance = v * 1e-3, mpf_only = 1;
         break;
       case O_TRAORI: a.blocks.interp = SIM_BLOCKS_TRAORI, mpf_only = 1; break;
-      case O_BRISK: a.mpf_opts.brisk = 1, mpf_only = 1; break;
-      case O_FFW: a.mpf_opts.ffw = 1, mpf_only = 1; break;
+      case O_BRISK: a.mpf_opts.brisk = 1, mpf_only = brisk_given = 1; break;
+      case O_FFW: a.mpf_opts.ffw = 1, mpf_only = ffw_given = 1; break;
       case O_HELP: return fputs(usage, stdout), 0;
       case ':': return cli_usage_error("post", "option '%s' needs a value", argv[optind - 1]);
       default: return cli_usage_error("post", "unknown option '%s'", argv[optind - 1]);
@@ -151,5 +152,12 @@ int cmd_post(int argc, char **argv) {
   if (optind < argc) return cli_usage_error("post", "unexpected argument '%s'", argv[optind]);
   sim_machine m;
   if ((rc = cli_load_machine(&margs, &m))) return rc;
+  /* the program the case's simulation cuts (program.*, the axes' feedforward), unless an option says otherwise */
+  if (!tol_given) a.blocks.tol = m.prog.chord_tol;
+  if (!otol_given) a.blocks.otol = m.prog.orient_tol;
+  a.blocks.max_len = m.prog.max_block;
+  if (!brisk_given) a.mpf_opts.brisk = m.prog.brisk;
+  for (int ax = 0; !ffw_given && ax < SIM_NAXES; ax++)
+    if (m.axis[ax].ffw > 0) a.mpf_opts.ffw = 1;
   return run(&m, &a, out);
 }

@@ -15,10 +15,11 @@
 #include "dynacc/sim/geometry/geom.h"
 #include "dynacc/io/meas.h"
 
-enum { C_SURFACE, C_POINT, C_ZONE, C_X, C_Y, C_Z, C_DEV, C_GEOM, C_I, C_J, C_K, C_XM, C_YM, C_ZM, NCOL };
-static const char *const col_name[NCOL] = {"surface", "point", "zone",  "x", "y", "z",      "dev_um",
-                                           "geom_um", "i",     "j",     "k", "x_meas", "y_meas", "z_meas"};
-static const char allowed_cols[] = "surface, point, zone, x, y, z, dev_um, x_meas, y_meas, z_meas, geom_um, i, j, k";
+enum { C_SURFACE, C_POINT, C_ZONE, C_X, C_Y, C_Z, C_DEV, C_GEOM, C_I, C_J, C_K, C_XM, C_YM, C_ZM, C_DEFL, NCOL };
+static const char *const col_name[NCOL] = {"surface", "point", "zone",  "x", "y", "z",      "dev_um",  "geom_um",
+                                           "i",       "j",     "k",     "x_meas", "y_meas", "z_meas", "defl_um"};
+static const char allowed_cols[] =
+    "surface, point, zone, x, y, z, dev_um, x_meas, y_meas, z_meas, geom_um, defl_um, i, j, k";
 static const char required_cols[] = "required surface, point and dev_um or x_meas,y_meas,z_meas";
 
 #define MAX_FIELDS 32
@@ -215,6 +216,7 @@ static int dev_from_xyz(reader *r, const sim_mpoint *p, int surface, double *dev
 static int optional_numbers(reader *r) {
   double v, lim = r->o->dev_max * 1e6;
   if (r->col[C_GEOM] >= 0 && number(r, C_GEOM, -lim, lim, "um", &v)) return r->rc;
+  if (r->col[C_DEFL] >= 0 && number(r, C_DEFL, -lim, lim, "um", &v)) return r->rc;
   for (int c = C_I; r->col[C_I] >= 0 && c <= C_K; c++)
     if (number(r, c, -1, 1, "(unit normal component)", &v)) return r->rc;
   return 0;

@@ -7,13 +7,14 @@ static void write_point_head(FILE *out, const sim_piece *pc, const sim_mpoint *p
           p->p.y * 1e3, p->p.z * 1e3);
 }
 
-int io_meas_write_csv(FILE *out, const sim_piece *pc, const double *dev, const double *geom) {
-  fprintf(out, "surface,point,zone,x,y,z,dev_um%s,i,j,k\n", geom ? ",geom_um" : "");
+int io_meas_write_csv(FILE *out, const sim_piece *pc, const double *dev, const double *geom, const double *defl) {
+  fprintf(out, "surface,point,zone,x,y,z,dev_um%s%s,i,j,k\n", geom ? ",geom_um" : "", defl ? ",defl_um" : "");
   for (int k = 0; k < pc->npts; k++) {
     const sim_mpoint *p = &pc->pts[k];
     write_point_head(out, pc, p);
     fprintf(out, ",%.4f", dev[k] * 1e6);
     if (geom) fprintf(out, ",%.4f", geom[k] * 1e6);
+    if (defl) fprintf(out, ",%.4f", defl[k] * 1e6);
     fprintf(out, ",%.8f,%.8f,%.8f\n", p->n.x, p->n.y, p->n.z);
   }
   return ferror(out) ? DYN_EIO : DYN_OK;

@@ -77,9 +77,23 @@ const sim_param_desc sim_param_table[] = {
 
   /* process */
   P_GRP("process", "feed_mm_min", "mm/min", 1e-3 / 60.0, 1, 60000, 1, 0, MA(proc.feed), "programmed feed", PL),
-  P_GRP("process", "spindle_rpm", "1/min", 1, 0, 100000, 0, 6000, MA(proc.spindle_rpm), "spindle speed (recorded, not used by the dynamics)", REC),
+  P_GRP("process", "spindle_rpm", "1/min", 1, 1, 100000, 0, 6000, MA(proc.spindle_rpm), "spindle speed (M3): with teeth and the feed, the chip thickness of the cutting forces", PL),
   P_GRP("process", "cutter_diameter_mm", "mm", 1e-3, 0.5, 100, 1, 0, MA(proc.cutter_diameter), "cutter diameter", G | CT),
   P_GRP("process", "flute_length_mm", "mm", 1e-3, 1, 300, 1, 0, MA(proc.flute_length), "cutting length of the flank", G | CT),
+  P_GRP("process", "radial_depth_mm", "mm", 1e-3, 0, 100, 0, 0.05, MA(proc.radial_depth), "radial depth ae of the finishing cut (0: no cutting forces)", PL),
+  P_INT("process", "teeth", 1, 20, 0, 4, MA(proc.teeth), "flutes of the cutter", PL),
+  P_GRP("process", "helix_deg", "deg", DEG, -59, 59, 0, 30, MA(proc.helix), "helix angle of the flutes", PL),
+  P_GRP("process", "stickout_mm", "mm", 1e-3, 1, 500, 0, 50, MA(proc.stickout), "free length of the tool, holder face to tip", PL),
+  P_GRP("process", "bend_factor", "1", 1, 0.3, 1, 0, 0.8, MA(proc.bend_factor), "equivalent bending diameter of the fluted tool / cutter diameter", PL),
+  P_GRP("process", "tool_modulus_gpa", "GPa", 1e9, 50, 1000, 0, 600, MA(proc.tool_modulus), "Young's modulus of the tool (carbide 600)", PL),
+  P_GRP("process", "spindle_k_n_um", "N/um", 1e6, 1, 100000, 0, 200, MA(proc.spindle_k), "radial stiffness of spindle + holder at the gauge line", PL),
+  P_GRP("process", "spindle_krot_nm_mrad", "N m/mrad", 1e3, 1, 1e6, 0, 600, MA(proc.spindle_krot), "rotational stiffness of spindle + holder at the gauge line", PL),
+  P_GRP("process", "ktc_n_mm2", "N/mm^2", 1e6, 0, 20000, 0, 796, MA(proc.ktc), "tangential cutting-force coefficient (Al7075: 796)", PL),
+  P_GRP("process", "krc_n_mm2", "N/mm^2", 1e6, 0, 20000, 0, 168, MA(proc.krc), "radial cutting-force coefficient (Al7075: 168)", PL),
+  P_GRP("process", "kac_n_mm2", "N/mm^2", 1e6, -20000, 20000, 0, 222, MA(proc.kac), "axial cutting-force coefficient (Al7075: 222)", PL),
+  P_GRP("process", "kte_n_mm", "N/mm", 1e3, 0, 1000, 0, 27.7, MA(proc.kte), "tangential edge-force coefficient (Al7075: 27.7)", PL),
+  P_GRP("process", "kre_n_mm", "N/mm", 1e3, 0, 1000, 0, 30.8, MA(proc.kre), "radial edge-force coefficient (Al7075: 30.8)", PL),
+  P_GRP("process", "kae_n_mm", "N/mm", 1e3, -1000, 1000, 0, 1.8, MA(proc.kae), "axial edge-force coefficient (Al7075: 1.8)", PL),
 
   /* the part program of the S piece and the cone (docs/part-program.md, docs/feed-planning.md) */
   P_ENUM("program", "planning", "blocks|smooth", 0, SIM_PLAN_BLOCKS, MA(prog.planning), "plan the part program's G1 blocks under continuous-path control (blocks) or the tool path as one curve (smooth, for comparison)", PL),
@@ -286,6 +300,15 @@ int sim_machine_check(const sim_machine *m, dyn_err *err) {
   }
   if (m->proc.flute_length <= 0 || m->proc.cutter_diameter <= 0)
     return dyn_err_set(err, DYN_ERANGE, "process: cutter dimensions must be positive");
+  if (m->proc.radial_depth > m->proc.cutter_diameter)
+    return dyn_err_set(err, DYN_ERANGE,
+                       "process.radial_depth_mm: %g mm is more than the cutter diameter %g mm (allowed 0 .. the diameter)",
+                       m->proc.radial_depth * 1e3, m->proc.cutter_diameter * 1e3);
+  if (m->proc.radial_depth > 0 && m->proc.stickout > m->kin.tool_length)
+    return dyn_err_set(err, DYN_ERANGE,
+                       "process.stickout_mm: %g mm is longer than the tool, kinematics.tool_length_mm = %g mm (allowed "
+                       "up to the tool length)",
+                       m->proc.stickout * 1e3, m->kin.tool_length * 1e3);
   if (m->ctl.posctrl_cycle > m->ctl.ipo_cycle * (1 + 1e-12))
     return dyn_err_set(err, DYN_ERANGE,
                        "controller.posctrl_cycle_ms: %g ms is longer than the interpolation cycle (allowed at most "

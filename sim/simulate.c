@@ -12,6 +12,7 @@
 #include "dynacc/sim/planning/fineipo.h"
 #include "dynacc/sim/planning/pass.h"
 #include "dynacc/sim/noise.h"
+#include "dynacc/sim/process/cut_load.h"
 #include "dynacc/sim/servo/servo.h"
 
 void sim_run_opts_init(sim_run_opts *o) {
@@ -25,6 +26,7 @@ void sim_result_free(sim_result *r) {
   sim_piece_free(&r->piece);
   free(r->dev);
   free(r->geom);
+  free(r->defl);
   for (int i = 0; i < SIM_MAX_SURF; i++) {
     sim_traj_free(&r->setpoint[i]);
     sim_traj_free(&r->actual[i]);
@@ -66,6 +68,7 @@ typedef struct plan {
   dyn_err err;
   int npass;
   sim_traj cmd[SIM_MAX_SURF];
+  sim_traj load[SIM_MAX_SURF]; /* the cutting loads on the axes at the commands (sim_cut_pass_loads) */
   sim_toolpath tp;      /* circle: this plan's path (it depends on the limits); else unused */
   double *geom;         /* npts, the deviation with ideal axes */
   double cut_time;
@@ -176,7 +179,7 @@ static void plan_machine(const sim_prepared *p, const sim_machine *m, sim_machin
 
 static void plan_free(plan *e) {
   if (!e) return;
-  for (int i = 0; i < SIM_MAX_SURF; i++) sim_traj_free(&e->cmd[i]);
+  for (int i = 0; i < SIM_MAX_SURF; i++) sim_traj_free(&e->cmd[i]), sim_traj_free(&e->load[i]);
   sim_toolpath_free(&e->tp);
   free(e->geom);
 }
@@ -204,6 +207,7 @@ static int plan_fill(const sim_prepared *p, plan *e, dyn_err *err) {
                        &e->cmd[i], err);
     if (!rc) rc = sim_fine_interp(&e->cmd[i], m->ctl.posctrl_cycle, &set, err);
     if (!rc) rc = sim_contour_eval(m, &p->piece, path, &set, NULL, e->geom, err);
+    if (!rc && sim_cut_active(m, path)) rc = sim_cut_pass_loads(m, &p->piece, path, &e->cmd[i], &e->load[i], err);
     if (!rc) e->cut_time += (set.n - 1) * set.dt;
     sim_traj_free(&set);
     if (rc) return dyn_err_prefix(err, "pass %d", i + 1);
@@ -409,8 +413,41 @@ static int piece_copy(sim_piece *dst, const sim_piece *src, dyn_err *err) {
 static int alloc_result(sim_result *r, dyn_err *err) {
   r->dev = calloc((size_t)r->piece.npts, sizeof *r->dev);
   r->geom = calloc((size_t)r->piece.npts, sizeof *r->geom);
-  if (!r->dev || !r->geom) return dyn_err_set(err, DYN_ENOMEM, "simulation: out of memory");
+  r->defl = calloc((size_t)r->piece.npts, sizeof *r->defl);
+  if (!r->dev || !r->geom || !r->defl) return dyn_err_set(err, DYN_ENOMEM, "simulation: out of memory");
   return DYN_OK;
+}
+
+/* The cut of one pass by the actual motion act: the contour error and the
+ * tool's deflection at the points that pose generates (added to dev). */
+static int cut_pass(const sim_machine *m, const sim_piece *pc, const sim_path *path, const sim_traj *act,
+                    sim_result *r, dyn_err *err) {
+  int *gen = malloc((size_t)pc->npts * sizeof *gen);
+  if (!gen) return dyn_err_set(err, DYN_ENOMEM, "simulation: out of memory");
+  sim_contour_opts co = {sim_v3(0, 0, 0), 0, gen};
+  int rc = sim_contour_eval(m, pc, path, act, &co, r->dev, err);
+  if (!rc && path->surface >= 0) rc = sim_cut_pass_deflection(m, pc, path, act, gen, r->defl, err);
+  for (int k = 0; !rc && k < pc->npts; k++)
+    if (pc->pts[k].surface == path->surface && path->surface >= 0) r->dev[k] += r->defl[k];
+  free(gen);
+  return rc;
+}
+
+/* The servo run of pass i with the cutting loads (when there are any). */
+static int follow(const sim_machine *m, const plan *e, int i, sim_servo_opts *so, sim_traj *set, sim_traj *act,
+                  dyn_err *err) {
+  const sim_traj *cmd = &e->cmd[i];
+  sim_traj fine = {0};
+  int rc = DYN_OK, r = (int)lround(cmd->dt / m->ctl.posctrl_cycle);
+  so->load = NULL;
+  if (e->load[i].n == cmd->n) {
+    rc = sim_cut_loads_fine(&e->load[i], m->ctl.posctrl_cycle, (cmd->n - 1) * r + 1, &fine, err);
+    so->load = &fine;
+  }
+  if (!rc) rc = sim_servo_follow(m, cmd, so, set, act, err);
+  so->load = NULL;
+  sim_traj_free(&fine);
+  return rc;
 }
 
 /* Runs every planned pass through the servo model (or ideal axes) and cuts
@@ -426,9 +463,9 @@ static int cut_passes(const sim_prepared *p, const sim_machine *m, const plan *e
       rc = sim_fine_interp(&e->cmd[i], m->ctl.posctrl_cycle, &set, err);
       if (!rc) rc = sim_traj_copy(&act, &set, err);
     } else {
-      rc = sim_servo_follow(m, &e->cmd[i], so, o->keep_motion ? &set : NULL, &act, err);
+      rc = follow(m, e, i, so, o->keep_motion ? &set : NULL, &act, err);
     }
-    if (!rc) rc = sim_contour_eval(m, &r->piece, &tp->pass[i], &act, NULL, r->dev, err);
+    if (!rc) rc = cut_pass(m, &r->piece, &tp->pass[i], &act, r, err);
     if (!rc && o->keep_motion) {
       r->setpoint[i] = set;
       r->actual[i] = act;
@@ -500,6 +537,7 @@ int sim_run_prepared(sim_prepared *p, const sim_machine *m, sim_result *r, dyn_e
   add_noise(&p->opts, r);
   sim_zone_stats(&r->piece, r->dev, r->zone, &r->mean_abs, &r->max_abs);
   sim_zone_stats(&r->piece, r->geom, r->geom_zone, &r->geom_mean_abs, &r->geom_max_abs);
+  sim_zone_stats(&r->piece, r->defl, NULL, &r->defl_mean_abs, &r->defl_max_abs);
   return DYN_OK;
 }
 

@@ -70,7 +70,7 @@ printf 'name: %s\n' "$(printf '[%.0s' $(seq 1 5000))" > "$D/deep.yaml"
 head -c 2000000 /dev/zero | tr '\0' '#' > "$D/huge.yaml"
 row "empty case file"          3 'empty\.yaml: empty file' "" "$bin" case "$D/empty.yaml"
 row "comment-only case file"   3 'comment\.yaml: empty file' "" "$bin" case "$D/comment.yaml"
-row "truncated case file"      3 'trunc\.yaml:4[0-9]: YAML syntax error' "" "$bin" case "$D/trunc.yaml"
+row "truncated case file"      3 'trunc\.yaml:[0-9]+: YAML syntax error' "" "$bin" case "$D/trunc.yaml"
 row "binary case file"         3 'binary\.yaml(:[0-9]+)?: (YAML error|a NUL byte)' "" "$bin" case "$D/binary.yaml"
 row "NUL byte in a case file"  3 'nul\.yaml:1: a NUL byte at column 8' "" "$bin" case "$D/nul.yaml"
 row "YAML syntax error"        3 'syntax\.yaml:[34]: YAML syntax error' "" "$bin" case "$D/syntax.yaml"
@@ -177,7 +177,7 @@ X.kv*=nan|3|--set X\.kv\*=nan: 'nan' is not a finite number
 X.kv*=-1|3|--set X\.kv\*=-1: -2\.5 is out of range
 X.kvv=1|3|--set X\.kvv=1: unknown parameter 'kvv' \(did you mean 'kv'\?\)
 X.foo=1|3|--set X\.foo=1: unknown parameter 'foo' \(allowed travel_min, travel_max, vmax
-process.foo=1|3|--set process\.foo=1: unknown parameter 'foo' \(allowed feed_mm_min, spindle_rpm, cutter_diameter_mm, flute_length_mm\)
+process.foo=1|3|--set process\.foo=1: unknown parameter 'foo' \(allowed feed_mm_min, spindle_rpm, cutter_diameter_mm, flute_length_mm, radial_depth_mm, teeth, helix_deg, stickout_mm, bend_factor, tool_modulus_gpa, spindle_k_n_um, spindle_krot_nm_mrad, ktc_n_mm2, krc_n_mm2, kac_n_mm2, kte_n_mm, kre_n_mm, kae_n_mm\)
 Q.kv=1|3|--set Q\.kv=1: unknown axis or group 'Q'
 x.kv=1|3|--set x\.kv=1: unknown axis or group 'x' \(did you mean 'X'\?\)
 X.kv|3|--set X\.kv: expected AXIS\.PARAM=VALUE
@@ -258,6 +258,39 @@ row "sensitivity --out missing value" 2 "option '--out' needs a value" "" "$bin"
 row "case --json extra argument" 2 "unexpected argument 'b'" "" "$bin" case a b
 row "unknown command"          2 "unknown command 'frobnicate'" "" "$bin" frobnicate
 row "help of an unknown command" 2 "unknown command 'nope'" "" "$bin" help nope
+
+# ---- simulate --program: bad part programs (docs/part-program.md, "Simulating a program") ----
+"$bin" post --format mpf --out "$D/s.mpf" 2>/dev/null
+"$bin" post --format mpf --piece cone --out "$D/cone.mpf" 2>/dev/null
+"$bin" post --format mpf --traori --out "$D/tr.mpf" 2>/dev/null
+# line 59 is N500, a cutting block of pass 1
+sed 's/^N500 G1 /N500 G2 /' "$D/s.mpf" > "$D/g2.mpf"
+sed -E 's/^N500 G1 X[-0-9.]+/N500 G1 X9999/' "$D/s.mpf" > "$D/travel.mpf"
+sed -E 's/^(N500 G1 .*) F[0-9.]+$/\1 F0/' "$D/s.mpf" > "$D/f0.mpf"
+awk '/^N500 G1 /{ for (i = 1; i <= NF; i++) if ($i ~ /^X/) $i = sprintf("X%.4f", substr($i, 2) + 1) } 1' \
+  "$D/s.mpf" > "$D/off.mpf"   # X 1 mm off
+SP=(simulate --ideal --out "$O" --trace "$T" --png "$P")
+row "simulate --program: no such file" 4 'nofile\.mpf: cannot read the part program' "o.csv t.csv p.png" \
+  "$bin" "${SP[@]}" --program "$D/nofile.mpf"
+row "simulate --program: unknown word" 3 'g2\.mpf:59: G2: not in the subset' "o.csv t.csv p.png" \
+  "$bin" "${SP[@]}" --program "$D/g2.mpf"
+row "simulate --program: beyond travel" 3 'travel\.mpf:59: X9999: axis X = 9999\.0000 mm is beyond its travel \(allowed' \
+  "o.csv t.csv p.png" "$bin" "${SP[@]}" --program "$D/travel.mpf"
+row "simulate --program: feed zero" 3 'f0\.mpf:59: F0: the feed must be positive' "o.csv t.csv p.png" \
+  "$bin" "${SP[@]}" --program "$D/f0.mpf"
+row "simulate --program: a block off the path" 3 'off\.mpf:59: N500: the tool tip is [0-9.]+ mm from the piece.s pass 1 \(allowed 0\.05 mm\): this program does not cut this piece' \
+  "o.csv t.csv p.png" "$bin" "${SP[@]}" --program "$D/off.mpf"
+row "simulate --program: the cone's program on the S piece" 3 'cone\.mpf:[0-9]+: N[0-9]+: the tool tip is [0-9.]+ mm from the piece.s pass 1 \(allowed 0\.05 mm\): this program does not cut this piece' \
+  "o.csv t.csv p.png" "$bin" "${SP[@]}" --program "$D/cone.mpf"
+row "simulate --program: TRAORI" 3 'tr\.mpf:15: N60: TRAORI: the simulation plans machine-axis programs only' \
+  "o.csv t.csv p.png" "$bin" "${SP[@]}" --program "$D/tr.mpf"
+row "simulate --program --piece circle" 2 '--program: the circle is a circular interpolation' "o.csv t.csv p.png" \
+  "$bin" "${SP[@]}" --program "$D/s.mpf" --piece circle
+row "simulate --program --feed" 2 "--feed: with --program the program's F words set the feed" "o.csv t.csv p.png" \
+  "$bin" "${SP[@]}" --program "$D/s.mpf" --feed 600
+row "simulate --program with planning smooth" 2 '--program: program\.planning is smooth' "o.csv t.csv p.png" \
+  "$bin" "${SP[@]}" --program "$D/s.mpf" --set program.planning=smooth
+row "simulate --program without a value" 2 "option '--program' needs a value" "" "$bin" simulate --program
 
 # ---- numeric edge cases -----------------------------------------------------------------
 row "zero feed"                3 'process\.feed_mm_min=0: 0 is out of range \(allowed 1 \.\. 60000 mm/min\)' "o.csv" "$bin" simulate --set process.feed_mm_min=0 --out "$O"

@@ -13,6 +13,9 @@ D=$tmp
 "$bin" simulate --ideal --out "$D/m.csv" >/dev/null || { echo "FAIL: cannot make the measurement"; exit 1; }
 "$bin" simulate --ideal --piece cone --out "$D/cone.csv" >/dev/null || exit 1
 "$bin" simulate --ideal --piece circle --out "$D/circle.csv" >/dev/null || exit 1
+# the rows below edit fields by position in the layout surface..dev_um,geom_um,i,j,k (11 columns):
+# drop the tool-deflection column defl_um (field 9), which a CMM export does not have either
+for f in m cone circle; do cut -d, -f1-8,10- "$D/$f.csv" > "$D/$f.tmp" && mv "$D/$f.tmp" "$D/$f.csv"; done
 M=$D/m.csv
 # edit FIELD (1-based) of LINE to VALUE: edit LINE FIELD VALUE > file
 edit() { awk -F, -v l="$1" -v f="$2" -v v="$3" 'BEGIN{OFS=","} NR==l{$f=v} {print}' "$M"; }

@@ -47,4 +47,33 @@ check "failed run exits non-zero" expect_exit 3 "$bin" simulate --feed 0 --out "
 check "no partial output" bash -c "! ls '$tmp'/none.csv* >/dev/null 2>&1"
 check "bad feed message names option, field and range" grep -qF -- "--feed 0: process.feed_mm_min: 0 is out of range (allowed 1 .. 60000 mm/min)" "$tmp/err"
 
+
+# simulate --program: the part program post --format mpf writes, simulated (docs/part-program.md)
+check "post --format mpf" expect_exit 0 "$bin" post --format mpf --out "$tmp/s.mpf"
+nblocks=$(sed -n 's/^; 2 passes, \([0-9]*\) cutting blocks.*/\1/p' "$tmp/s.mpf")
+check "simulate (reference)" expect_exit 0 "$bin" simulate --json
+cp "$tmp/out" "$tmp/ref.json"
+check "simulate --program" expect_exit 0 "$bin" simulate --program "$tmp/s.mpf" --json --out "$tmp/pm.csv"
+check "program json: file and blocks" jqok --arg f "$tmp/s.mpf" --argjson n "${nblocks:-0}" \
+  '.program == $f and .program_blocks == $n and $n > 0' "$tmp/out"
+check "program: the default simulation's deviations (within 0.01 um)" jqok --slurpfile r "$tmp/ref.json" \
+  '(.mean_abs_um - $r[0].mean_abs_um | fabs) < 0.01 and (.cut_time_s - $r[0].cut_time_s | fabs) < 0.01' "$tmp/out"
+check "program notices on stderr" grep -qE '^notice: .*s\.mpf:[0-9]+: S6000: spindle speed' "$tmp/err"
+check "program --out written" bash -c "[ \$(tail -n +2 '$tmp/pm.csv' | wc -l) -eq 100 ]"
+check "simulate --program table" expect_exit 0 "$bin" simulate --program "$tmp/s.mpf" --ideal
+check "table names the program" grep -qE "^program  .*s\.mpf, ${nblocks:-0} G1 blocks in 2 passes, SOFT FFWOF" "$tmp/out"
+check "post --format mpf --piece cone" expect_exit 0 "$bin" post --format mpf --piece cone --out "$tmp/c.mpf"
+check "simulate --piece cone --program" expect_exit 0 "$bin" simulate --piece cone --program "$tmp/c.mpf" --ideal --json
+check "cone program json" jqok '.piece == "cone" and .program_blocks > 0' "$tmp/out"
+sed 's/^N500 G1 /N500 G2 /' "$tmp/s.mpf" > "$tmp/g2.mpf"
+check "unknown word in the program exits 3" expect_exit 3 "$bin" simulate --program "$tmp/g2.mpf" --out "$tmp/g2.csv"
+check "unknown word: FILE:LINE: WORD" grep -qF "g2.mpf:59: G2: not in the subset" "$tmp/err"
+check "unknown word: nothing written" bash -c "! ls '$tmp'/g2.csv* >/dev/null 2>&1"
+check "post --format mpf --traori" expect_exit 0 "$bin" post --format mpf --traori --out "$tmp/tr.mpf"
+check "TRAORI program exits 3" expect_exit 3 "$bin" simulate --program "$tmp/tr.mpf" --out "$tmp/tr.csv"
+check "TRAORI: the message" grep -qF "TRAORI: the simulation plans machine-axis programs only" "$tmp/err"
+check "TRAORI: nothing written" bash -c "! ls '$tmp'/tr.csv* >/dev/null 2>&1"
+check "--program with planning smooth is a usage error" expect_exit 2 "$bin" simulate --program "$tmp/s.mpf" \
+  --set program.planning=smooth
+
 finish

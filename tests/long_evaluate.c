@@ -50,7 +50,7 @@ static void cut_and_evaluate(const sim_machine *m, const char *what, ce_eval_res
   snprintf(path, sizeof path, "%s/meas.csv", tu_tmpdir());
   FILE *f = fopen(path, "w");
   assert_non_null(f);
-  assert_int_equal(io_meas_write_csv(f, &r.piece, r.dev, r.geom), 0);
+  assert_int_equal(io_meas_write_csv(f, &r.piece, r.dev, r.geom, r.defl), 0);
   fclose(f);
   sim_meas ms;
   eval_input c;

@@ -62,8 +62,11 @@ static void test_default_band(void **state) {
   assert_int_equal(r.piece.npts, 100);
   assert_close(r.mean_abs / UM, 8.5, 1.5, 0, "default machine: mean |error| (um) against the calibration band 8.5 +- 1.5");
   assert_close(r.max_abs / UM, 20.0, 5.0, 0, "default machine: max |error| (um) against the calibration band 20 +- 5");
-  /* the dynamic part dominates: the principle error alone is about 0.9 um */
-  assert_true(r.mean_abs > 5 * r.geom_mean_abs);
+  /* the machine's part dominates: with ideal axes (the flank-milling
+   * principle error, the program's chords and roundings) about 3.5 um, the
+   * tool's deflection about 1.7 um */
+  assert_true(r.mean_abs > 2 * r.geom_mean_abs);
+  assert_true(r.defl_mean_abs > 0.5 * UM && r.defl_mean_abs < r.mean_abs);
   sim_result_free(&r);
 }
 

@@ -176,7 +176,7 @@ static void check_translation(int kind, sim_vec3 d, double tol) {
   setup_piece(&f, kind, kind == SIM_PIECE_S ? 50000 : 20000);
   double *d0 = malloc((size_t)f.pc.npts * sizeof *d0), *d1 = malloc((size_t)f.pc.npts * sizeof *d1);
   eval_all(&f, NULL, d0);
-  sim_contour_opts opt = {d, 0};
+  sim_contour_opts opt = {d, 0, NULL};
   eval_all(&f, &opt, d1);
   for (int j = 0; j < f.pc.npts; j++) {
     char what[128];
@@ -214,7 +214,7 @@ static void test_axial_translation(void **state) {
     f.tp.pass[pt->surface].eval(f.tp.pass[pt->surface].ctx, pt->u, &cl);
     double h = sim_v3_dot(sim_v3_sub(pt->p, cl.tip), cl.axis);
     double shift = (h > 0.5 * f.m.proc.flute_length) ? -2e-3 : 2e-3;
-    sim_contour_opts opt = {sim_v3_scale(cl.axis, shift), 0};
+    sim_contour_opts opt = {sim_v3_scale(cl.axis, shift), 0, NULL};
     dyn_err err;
     if (sim_contour_eval(&f.m, &f.pc, &f.tp.pass[pt->surface], &f.act[pt->surface], &opt, d1, &err))
       fail_msg("axial shift: %s", err.msg);
@@ -237,7 +237,7 @@ static void test_radius_offset(void **state) {
     setup_piece(&f, kind, kind == SIM_PIECE_S ? 50000 : 20000);
     double *d0 = malloc((size_t)f.pc.npts * sizeof *d0), *d1 = malloc((size_t)f.pc.npts * sizeof *d1);
     eval_all(&f, NULL, d0);
-    sim_contour_opts opt = {sim_v3(0, 0, 0), 5 * UM};
+    sim_contour_opts opt = {sim_v3(0, 0, 0), 5 * UM, NULL};
     eval_all(&f, &opt, d1);
     for (int j = 0; j < f.pc.npts; j++) {
       char what[128];

@@ -9,6 +9,7 @@
 #include <string.h>
 
 #include "testutil.h"
+#include "fixtures.h"
 
 #include "dynacc/ident/identify.h"
 #include "dynacc/io/case.h"
@@ -341,13 +342,10 @@ static void stages(const sim_machine *ctl, const sim_machine *act, double *dev) 
   pm.kin = ctl->kin;
   memset(dev, 0, (size_t)pc.npts * sizeof *dev);
   for (int k = 0; k < tp.npass; k++) {
-    sim_traj cmd = {0}, set = {0}, mot = {0};
+    sim_traj cmd = {0};
     assert_int_equal(sim_pass_plan(&pm, &tp.pass[k], NULL, 0, &cmd, &err), 0);
-    assert_int_equal(sim_servo_follow(act, &cmd, NULL, &set, &mot, &err), 0);
-    assert_int_equal(sim_contour_eval(act, &pc, &tp.pass[k], &mot, NULL, dev, &err), 0);
+    tu_cut_pass(&pm, act, &pc, &tp.pass[k], &cmd, dev, NULL);
     sim_traj_free(&cmd);
-    sim_traj_free(&set);
-    sim_traj_free(&mot);
   }
   sim_toolpath_free(&tp);
   sim_piece_free(&pc);

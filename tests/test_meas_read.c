@@ -102,7 +102,7 @@ static void test_written_file_reads_back(void **state) {
   snprintf(path, sizeof path, "%s/m.csv", tu_tmpdir());
   FILE *f = fopen(path, "w");
   assert_non_null(f);
-  assert_int_equal(io_meas_write_csv(f, &pc, dev, geom), 0);
+  assert_int_equal(io_meas_write_csv(f, &pc, dev, geom, NULL), 0);
   fclose(f);
   sim_meas m;
   dyn_err err = {0};
@@ -177,7 +177,7 @@ static void test_structure_errors(void **state) {
                "x_meas,y_meas,z_meas), got '1' in column 1");
   expect_error("surface,point,dev_mm\n", DYN_EPARSE,
                "m.csv:1: header: unknown column 'dev_mm' (allowed surface, point, zone, x, y, z, dev_um, x_meas, "
-               "y_meas, z_meas, geom_um, i, j, k)");
+               "y_meas, z_meas, geom_um, defl_um, i, j, k)");
   expect_error("surface,dev_um\n", DYN_EPARSE,
                "m.csv:1: header: missing column 'point' (required surface, point and dev_um or x_meas,y_meas,z_meas)");
   expect_error("surface,point\n", DYN_EPARSE,

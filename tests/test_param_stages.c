@@ -220,8 +220,10 @@ static void test_s_piece(void **state) {
   sim_run_opts o;
   sim_run_opts_init(&o);
   sweep_count c = sweep("S piece", &nom, &o, sel_once);
-  /* at least one S-piece run per stage that is not refused */
-  unsigned want = SIM_STAGE_PLAN | SIM_STAGE_PLAN_CIRCLE | SIM_STAGE_SERVO | SIM_STAGE_RECORD;
+  /* at least one S-piece run per stage that is not refused (and that some parameter has) */
+  unsigned want = SIM_STAGE_PLAN | SIM_STAGE_PLAN_CIRCLE | SIM_STAGE_SERVO | SIM_STAGE_RECORD, have = 0;
+  for (const sim_param_desc *d = sim_param_table; d->name; d++) have |= d->stages;
+  want &= have;
   assert_int_equal(c.stages_run & want, want);
   assert_true(c.refused > 0);
   assert_true(c.changed > 0);

@@ -179,7 +179,7 @@ static const pose *pose_of(pose_cache *pc, int i) {
 
 /* The deviation at one measuring point. */
 static int point_dev(const cutter *c, const sim_path *path, const sim_traj *act, pose_cache *poses,
-                     const sim_mpoint *pt, double *dev, dyn_err *err) {
+                     const sim_mpoint *pt, double *dev, int *gen, dyn_err *err) {
   int n = act->n;
   int ic = first_at_or_after(act, sim_path_param_of(path, pt->u));
   if (ic >= n) ic = n - 1;
@@ -205,11 +205,12 @@ static int point_dev(const cutter *c, const sim_path *path, const sim_traj *act,
                        pt->index, pt->surface + 1, pt->u, pt->v, pt->p.x * 1e3, pt->p.y * 1e3, pt->p.z * 1e3);
   int ia = ibest > 0 ? ibest - 1 : 0, ib = ibest < n - 1 ? ibest + 1 : n - 1;
   *dev = refine(c, act, ia, ib, pt->p, pt->n, best);
+  if (gen) *gen = ibest;
   return DYN_OK;
 }
 
 static int surface_eval(const sim_piece *pc, const sim_path *path, const sim_traj *act,
-                        const cutter *c, double *dev, dyn_err *err) {
+                        const cutter *c, double *dev, int *gen, dyn_err *err) {
   int surface = path->surface;
   pose_cache cache = {c, act, malloc(POSE_SLOTS * sizeof(int)), malloc(POSE_SLOTS * sizeof(pose))};
   if (!cache.tag || !cache.pose) {
@@ -220,7 +221,7 @@ static int surface_eval(const sim_piece *pc, const sim_path *path, const sim_tra
   for (int k = 0; k < POSE_SLOTS; k++) cache.tag[k] = -1;
   int rc = DYN_OK;
   for (int j = 0; j < pc->npts && rc == DYN_OK; j++)
-    if (pc->pts[j].surface == surface) rc = point_dev(c, path, act, &cache, &pc->pts[j], &dev[j], err);
+    if (pc->pts[j].surface == surface) rc = point_dev(c, path, act, &cache, &pc->pts[j], &dev[j], gen ? &gen[j] : NULL, err);
   free(cache.tag);
   free(cache.pose);
   return rc;
@@ -310,11 +311,15 @@ int sim_contour_eval(const sim_machine *m, const sim_piece *pc, const sim_path *
   }
   if (!(c.radius > 0))
     return dyn_err_set(err, DYN_ERANGE, "contour: cutter radius %.6g mm (with offset) is not positive", c.radius * 1e3);
-  if (path->surface < 0) return circle_eval(pc, path, act, &c, dev, err);
+  if (path->surface < 0) {
+    if (opt && opt->gen)
+      for (int j = 0; j < pc->npts; j++) opt->gen[j] = -1;
+    return circle_eval(pc, path, act, &c, dev, err);
+  }
   if (path->surface >= pc->nsurf)
     return dyn_err_set(err, DYN_EINVAL, "contour: path surface %d is not a surface of the piece (1 .. %d)",
                        path->surface + 1, pc->nsurf);
-  return surface_eval(pc, path, act, &c, dev, err);
+  return surface_eval(pc, path, act, &c, dev, opt ? opt->gen : NULL, err);
 }
 
 void sim_zone_stats(const sim_piece *pc, const double *dev, sim_zone_stat *zs, double *mean_abs, double *max_abs) {

@@ -14,6 +14,7 @@ enum { NCHK = 16, NREF = 24, NREF_MAX = 1024, BISECT = 14, MAX_BLOCKS = 10000000
 #define MARGIN 0.98
 
 void sim_blocks_opts_init(sim_blocks_opts *o) {
+  memset(o, 0, sizeof *o); /* padding too: io_mpf_write compares the options of the passes byte for byte */
   o->interp = SIM_BLOCKS_AXES;
   o->tol = SIM_BLOCKS_TOL_DEFAULT;
   o->otol = SIM_BLOCKS_OTOL_DEFAULT;
@@ -189,4 +190,130 @@ int sim_blocks_build(const sim_machine *m, const sim_path *p, const sim_blocks_o
   }
   if (!rc) out->b[out->n - 1].u = p->u1;
   return rc;
+}
+
+/* ---- locating a program's blocks on the path ---------------------------- */
+
+enum { LOC_N = 4096, LOC_ITER = 200 };
+
+typedef struct tip_line {
+  const sim_path *p;
+  double h;        /* u step of the polyline */
+  sim_vec3 *x;     /* LOC_N + 1 tips at u0 + i h (the last at u1) */
+  double sag;      /* m, the largest distance of a segment's midpoint tip from its chord */
+} tip_line;
+
+static int tip_at(const sim_path *p, double u, sim_vec3 *x, dyn_err *err) {
+  sim_cl cl;
+  int rc = p->eval(p->ctx, u, &cl);
+  if (rc) return dyn_err_set(err, rc, "blocks: cannot evaluate the path at u = %.9g", u);
+  *x = cl.tip;
+  return DYN_OK;
+}
+
+/* |tip(u) - x|^2 */
+static int dist2(const sim_path *p, sim_vec3 x, double u, double *f, dyn_err *err) {
+  sim_vec3 y = x;
+  int rc = tip_at(p, u, &y, err);
+  sim_vec3 d = sim_v3_sub(y, x);
+  *f = rc ? INFINITY : sim_v3_dot(d, d);
+  return rc;
+}
+
+static double line_u(const tip_line *t, int i) { return i >= LOC_N ? t->p->u1 : t->p->u0 + i * t->h; }
+
+static int line_build(const sim_path *p, tip_line *t, dyn_err *err) {
+  t->p = p;
+  t->h = (p->u1 - p->u0) / LOC_N;
+  t->sag = 0;
+  t->x = malloc((LOC_N + 1) * sizeof *t->x);
+  if (!t->x) return dyn_err_set(err, DYN_ENOMEM, "blocks: out of memory");
+  int rc = DYN_OK;
+  for (int i = 0; !rc && i <= LOC_N; i++) rc = tip_at(p, line_u(t, i), &t->x[i], err);
+  for (int i = 0; !rc && i < LOC_N; i++) {
+    sim_vec3 mid = t->x[i];
+    double f;
+    rc = tip_at(p, 0.5 * (line_u(t, i) + line_u(t, i + 1)), &mid, err);
+    if (!rc) t->sag = fmax(t->sag, seg_dist(mid, t->x[i], t->x[i + 1], &f));
+  }
+  return rc;
+}
+
+static int line_segment(const tip_line *t, double u) {
+  double f = (u - t->p->u0) / t->h;
+  int i = f > 0 ? (int)f : 0;
+  return i > LOC_N - 1 ? LOC_N - 1 : i;
+}
+
+/* The nearest point to x on the curve at or after u_from: *u, *d (m). */
+static int locate_one(const tip_line *t, sim_vec3 x, double u_from, double max_dist, double *u, double *d,
+                      dyn_err *err) {
+  double thr = max_dist + t->sag, best = INFINITY, f;
+  int ib = -1, gib = -1, in_stretch = 0;
+  double gbest = INFINITY;
+  for (int i = line_segment(t, u_from); i < LOC_N; i++) {
+    double di = seg_dist(x, t->x[i], t->x[i + 1], &f);
+    if (di < gbest) gbest = di, gib = i;
+    if (di <= thr) {
+      in_stretch = 1;
+      if (di < best) best = di, ib = i;
+    } else if (in_stretch) {
+      break;
+    }
+  }
+  if (ib < 0) ib = gib;
+  /* golden-section search of |tip(u) - x|^2 on the segment and its neighbours, from u_from on */
+  double a = line_u(t, ib > 0 ? ib - 1 : 0), b = line_u(t, ib + 2 > LOC_N ? LOC_N : ib + 2);
+  if (a < u_from) a = u_from;
+  if (b < a) b = a;
+  const double g = 0.5 * (sqrt(5.0) - 1);
+  double t1 = b - g * (b - a), t2 = a + g * (b - a), fa, fb, f1, f2;
+  int rc;
+  if ((rc = dist2(t->p, x, a, &fa, err)) || (rc = dist2(t->p, x, b, &fb, err)) ||
+      (rc = dist2(t->p, x, t1, &f1, err)) || (rc = dist2(t->p, x, t2, &f2, err)))
+    return rc;
+  double ubest = fa <= fb ? a : b, fbest = fa <= fb ? fa : fb;
+  for (int k = 0; k < LOC_ITER && t1 < t2; k++) {
+    if (f1 < fbest) fbest = f1, ubest = t1;
+    if (f2 < fbest) fbest = f2, ubest = t2;
+    if (f1 <= f2) {
+      b = t2, t2 = t1, f2 = f1;
+      t1 = b - g * (b - a);
+      rc = dist2(t->p, x, t1, &f1, err);
+    } else {
+      a = t1, t1 = t2, f1 = f2;
+      t2 = a + g * (b - a);
+      rc = dist2(t->p, x, t2, &f2, err);
+    }
+    if (rc) return rc;
+  }
+  if (f1 < fbest) fbest = f1, ubest = t1;
+  if (f2 < fbest) fbest = f2, ubest = t2;
+  *u = ubest;
+  *d = sqrt(fbest);
+  return DYN_OK;
+}
+
+int sim_blocks_locate(const sim_path *p, sim_blocks *b, double max_dist, int *bad, double *dist, dyn_err *err) {
+  if (bad) *bad = -1;
+  if (dist) *dist = 0;
+  if (!p || !p->eval || !(p->u1 > p->u0) || !b || b->n < 1 || !b->b || !(max_dist > 0))
+    return dyn_err_set(err, DYN_EINVAL, "blocks: locate needs a path, blocks and a positive distance");
+  tip_line t;
+  int rc = line_build(p, &t, err), first_bad = -1;
+  double u_from = p->u0, worst = 0, bad_d = 0;
+  for (int k = 0; !rc && k < b->n; k++) {
+    double u, d;
+    rc = locate_one(&t, b->b[k].cl.tip, u_from, max_dist, &u, &d, err);
+    if (rc) break;
+    b->b[k].u = u;
+    worst = fmax(worst, d);
+    if (d <= max_dist) u_from = u;
+    else if (first_bad < 0) first_bad = k, bad_d = d;
+  }
+  free(t.x);
+  if (rc) return rc;
+  if (bad) *bad = first_bad;
+  if (dist) *dist = first_bad >= 0 ? bad_d : worst;
+  return DYN_OK;
 }

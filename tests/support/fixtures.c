@@ -1,10 +1,15 @@
 /* Model fixtures shared by the tests (they need the model and its formats;
  * testutil.c does not, so that the tests of ce link ce alone). */
+#include <math.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 
 #include "dynacc/io/case.h"
+#include "dynacc/sim/contour/contour.h"
 #include "dynacc/sim/geometry/piece.h"
+#include "dynacc/sim/process/cut_load.h"
+#include "dynacc/sim/servo/servo.h"
 #include "fixtures.h"
 #include "testutil.h"
 
@@ -29,4 +34,34 @@ void tu_piece_load(int kind, sim_machine *m, sim_piece *pc, sim_toolpath *tp) {
 void tu_piece_free(sim_piece *pc, sim_toolpath *tp) {
   sim_toolpath_free(tp);
   sim_piece_free(pc);
+}
+
+void tu_cut_pass(const sim_machine *plan_m, const sim_machine *act, const sim_piece *pc, const sim_path *path,
+                 const sim_traj *cmd, double *dev, sim_traj *set) {
+  dyn_err err;
+  sim_traj load = {0}, fine = {0}, mot = {0}, own = {0};
+  sim_servo_opts so;
+  sim_servo_opts_init(&so);
+  if (sim_cut_active(plan_m, path)) {
+    int r = (int)lround(cmd->dt / act->ctl.posctrl_cycle);
+    if (sim_cut_pass_loads(plan_m, pc, path, cmd, &load, &err) ||
+        sim_cut_loads_fine(&load, act->ctl.posctrl_cycle, (cmd->n - 1) * r + 1, &fine, &err))
+      fail_msg("cutting loads: %s", err.msg);
+    so.load = &fine;
+  }
+  if (sim_servo_follow(act, cmd, &so, set ? set : &own, &mot, &err)) fail_msg("servo: %s", err.msg);
+  int *gen = malloc((size_t)pc->npts * sizeof *gen);
+  double *defl = calloc((size_t)pc->npts, sizeof *defl);
+  sim_contour_opts co = {sim_v3(0, 0, 0), 0, gen};
+  if (sim_contour_eval(act, pc, path, &mot, &co, dev, &err)) fail_msg("contour: %s", err.msg);
+  if (path->surface >= 0 && sim_cut_pass_deflection(act, pc, path, &mot, gen, defl, &err))
+    fail_msg("deflection: %s", err.msg);
+  for (int k = 0; k < pc->npts; k++)
+    if (path->surface >= 0 && pc->pts[k].surface == path->surface) dev[k] += defl[k];
+  free(gen);
+  free(defl);
+  sim_traj_free(&load);
+  sim_traj_free(&fine);
+  sim_traj_free(&mot);
+  sim_traj_free(&own);
 }

@@ -12,4 +12,13 @@
 void tu_piece_load(int kind, sim_machine *m, sim_piece *pc, sim_toolpath *tp);
 void tu_piece_free(sim_piece *pc, sim_toolpath *tp);
 
+/* The servo and cut stages of one planned pass, by the stage functions: the
+ * cutting loads of the commands cmd (computed with machine plan_m, as the
+ * plan is) on the servo of act, the contour error of the actual motion plus
+ * the tool deflection into dev (this pass's points), the setpoints into
+ * *set (may be NULL). Fails the running test on any error. */
+struct sim_traj;
+void tu_cut_pass(const sim_machine *plan_m, const sim_machine *act, const sim_piece *pc, const sim_path *path,
+                 const struct sim_traj *cmd, double *dev, struct sim_traj *set);
+
 #endif

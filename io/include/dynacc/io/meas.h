@@ -1,5 +1,5 @@
 /* The measured-data CSV (docs/formats.md): one row per measuring point,
- * header `surface,point,zone,x,y,z,dev_um,geom_um,i,j,k`; a simulated
+ * header `surface,point,zone,x,y,z,dev_um,geom_um,defl_um,i,j,k`; a simulated
  * measurement and a CMM export converted to it look alike. And the
  * measuring-plan CSV that `dynacc points` exports for programming a CMM. */
 #ifndef DYNACC_IO_MEAS_H
@@ -15,9 +15,10 @@ extern "C" {
 #endif
 
 /* Writes the measured-data CSV of pc's measuring plan: dev (m) per point;
- * geom (m) may be NULL (the column is then left out). Returns DYN_OK or
+ * geom and defl (m: ideal-axes deviation, tool deflection) may be NULL (the
+ * column is then left out). Returns DYN_OK or
  * DYN_EIO if the stream reports an error. */
-int io_meas_write_csv(FILE *out, const sim_piece *pc, const double *dev, const double *geom);
+int io_meas_write_csv(FILE *out, const sim_piece *pc, const double *dev, const double *geom, const double *defl);
 
 /* Writes the measuring plan: `surface,point,zone,x,y,z,i,j,k` (mm, unit normal). */
 int io_plan_write_csv(FILE *out, const sim_piece *pc);

@@ -85,6 +85,61 @@ int io_mpf_read_text(const char *text, size_t len, const char *name, const sim_m
                      dyn_err *err);
 void io_mpf_program_free(io_mpf_program *p);
 
+/* ---- simulating a program (io/mpf_passes.c) -------------------------------
+ * The blocks of a program read by io_mpf_read, as the passes of a piece's
+ * tool path that the simulation plans (sim_run_opts.program;
+ * docs/part-program.md, "Simulating a program"). A pass of the program is a
+ * run of consecutive G1 blocks (after a G0, or the program's start); its cut
+ * is the blocks whose end lies within IO_MPF_ON_PATH x program.chord_tol_mm
+ * of the tool tip of one pass of the tool path, from the first such end (the
+ * start of the cut, at rest) to the last: the approach before and the
+ * retract after are not simulated. */
+
+#define IO_MPF_ON_PATH 10      /* a block end within 10 x program.chord_tol_mm of the path is on it */
+#define IO_MPF_MAX_NOTICES 8
+
+typedef struct io_mpf_passes {
+  int npass;                      /* the tool path's passes, each cut by one pass of the program */
+  sim_blocks pass[SIM_MAX_SURF];  /* pass[k].b[0]: the start of the cut; then one block per G1 block, with u
+                                     located on the pass, q and cl as programmed, feed, ctol, otol */
+  int line0[SIM_MAX_SURF];        /* line of the block that ends at the start of pass k's cut */
+  int line1[SIM_MAX_SURF];        /* line of its last block */
+  int nblocks;                    /* G1 blocks cut in all passes */
+  int soft;                       /* 1: SOFT, 0: BRISK (one for the whole cut) */
+  int ffw;                        /* 1: FFWON, 0: FFWOF (one for the whole cut) */
+  int mode_line;                  /* line of the first cutting block (the modes' notices name it) */
+  double feed;                    /* m/s, mean tool-tip speed of the cut: its length / its programmed time */
+  double feed_min, feed_max;      /* m/s, the blocks' programmed tool-tip speeds */
+  double max_dist;                /* m, the largest distance of a cut block's end from its pass */
+  double allowed;                 /* m, the distance allowed (IO_MPF_ON_PATH x program.chord_tol_mm) */
+  char name[1024];                /* the file, for messages */
+  int nnotice;
+  char notice[IO_MPF_MAX_NOTICES][240]; /* "FILE:LINE: WORD: what the simulation does with it" */
+} io_mpf_passes;
+
+/* The passes of program prog (read from the file `name`, for messages) on
+ * tool path tp of machine m's piece (sim_toolpath_build). Refused with
+ * DYN_EINVAL and "FILE:LINE: N...: message": a block under TRAORI (the
+ * simulation plans machine-axis programs only); a pass of the program none
+ * of whose block ends lies on a pass of the piece, or a block end off the
+ * pass between its first and last one on it ("the tool tip is X mm from the
+ * piece's pass P (allowed 0.05 mm): this program does not cut this piece");
+ * passes out of the piece's order, more or fewer passes than the piece's, a
+ * cut that does not start at the start of its pass or end at its end; a
+ * block whose tool tip does not move; SOFT and BRISK, or FFWON and FFWOF,
+ * mixed within the cut. out is filled (free with io_mpf_passes_free, also
+ * after failure). DYN_ENOMEM; the path's errors. */
+struct sim_toolpath; /* dynacc/sim/geometry/toolpath.h */
+int io_mpf_passes_build(const io_mpf_program *prog, const char *name, const sim_machine *m,
+                        const struct sim_toolpath *tp, io_mpf_passes *out, dyn_err *err);
+
+/* Makes m cut as the program says: program.smoothing from SOFT / BRISK,
+ * every axis' ffw 0 under FFWOF, process.feed the program's mean feed; a
+ * notice in p for each that differs from m (and for FFWON on a machine
+ * whose ffw is 0 on every axis). */
+void io_mpf_passes_apply(io_mpf_passes *p, sim_machine *m);
+void io_mpf_passes_free(io_mpf_passes *p);
+
 #ifdef __cplusplus
 }
 #endif

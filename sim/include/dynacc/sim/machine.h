@@ -116,9 +116,20 @@ typedef struct sim_controller {
 
 typedef struct sim_process {
   double feed;            /* programmed feed, m/s (edge: mm/min) */
-  double spindle_rpm;     /* 1/min (recorded; not used by the dynamics) */
+  double spindle_rpm;     /* 1/min: with teeth and the feed, the chip thickness of the cutting forces */
   double cutter_diameter; /* m (edge: mm) */
   double flute_length;    /* m (edge: mm) */
+  /* cutting forces and tool deflection (docs/cutting-forces.md) */
+  double radial_depth;    /* m, radial depth ae of the finishing cut; 0: no cutting forces (edge: mm) */
+  int teeth;              /* flutes */
+  double helix;           /* rad, helix angle (edge: deg) */
+  double stickout;        /* m, free length of the tool from the holder face to the tip (edge: mm) */
+  double bend_factor;     /* equivalent bending diameter / cutter diameter */
+  double tool_modulus;    /* Pa, Young's modulus of the tool (edge: GPa) */
+  double spindle_k;       /* N/m, radial stiffness of spindle + holder at the gauge line (edge: N/um) */
+  double spindle_krot;    /* N m/rad, their rotational stiffness (edge: N m/mrad) */
+  double ktc, krc, kac;   /* N/m^2, cutting-force coefficients (edge: N/mm^2) */
+  double kte, kre, kae;   /* N/m, edge-force coefficients (edge: N/mm) */
 } sim_process;
 
 /* How the commands of the S piece and the cone are planned (the circle is a

@@ -19,11 +19,11 @@ extern "C" {
 /* Version of the forward model: part of every cache key, raised whenever a
  * change of the model changes its results (tests/test_model_digest.c fails
  * when the results of a shipped case change while it stays the same). */
-#define SIM_MODEL_VERSION "4"
+#define SIM_MODEL_VERSION "5"
 
 typedef struct sim_run_opts {
   int piece;          /* SIM_PIECE_S (default), SIM_PIECE_CONE, SIM_PIECE_CIRCLE */
-  int ideal;          /* 1: ideal axes (actual = setpoint); the total then equals geom */
+  int ideal;          /* 1: ideal axes (actual = setpoint); the total then equals geom + defl */
   int keep_motion;    /* 1: keep setpoints and actual positions of every pass (for --trace) */
   double noise;       /* m, standard deviation of measurement noise added to dev (0: none) */
   unsigned long seed; /* seed of the noise generator (reproducible) */
@@ -60,12 +60,16 @@ void sim_run_opts_init(sim_run_opts *o);
 typedef struct sim_result {
   sim_piece piece;                  /* the piece and its measuring plan (owned) */
   double *dev;                      /* m, deviation of the cut per measuring point (+ noise) */
-  double *geom;                     /* m, deviation with ideal axes (flank-milling principle error;
-                                       with post_kin also the geometric error of the kinematics) */
+  double *geom;                     /* m, deviation with ideal axes (flank-milling principle error and
+                                       the program's chord error and rounding; with post_kin also the
+                                       geometric error of the kinematics); no tool deflection */
+  double *defl;                     /* m, the tool's deflection under the cutting force along the
+                                       outward normal (positive = material left); part of dev */
   sim_zone_stat zone[SIM_MAX_ZONES];/* statistics of dev per zone */
   sim_zone_stat geom_zone[SIM_MAX_ZONES];
   double mean_abs, max_abs;         /* m, over all points, of dev */
   double geom_mean_abs, geom_max_abs;
+  double defl_mean_abs, defl_max_abs;
   double feed;                      /* m/s, the programmed feed used */
   double cut_time;                  /* s, duration of all passes */
   int npass;

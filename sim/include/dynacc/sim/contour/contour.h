@@ -16,6 +16,9 @@ extern "C" {
 typedef struct sim_contour_opts {
   sim_vec3 tool_offset;   /* m, rigid translation of the cutter in the workpiece frame (tests; normally 0) */
   double radius_offset;   /* m, added to the cutter radius (normally 0) */
+  int *gen;               /* out, may be NULL: pc->npts entries; for this pass's points the index of the
+                             act sample whose pose generates the point (the nearest sample to the exact
+                             entry), -1 on the circle */
 } sim_contour_opts;
 
 /* For every measuring point of pc that lies on path->surface: the signed

@@ -73,6 +73,24 @@ void sim_blocks_free(sim_blocks *b);
 void sim_blocks_deviation(const sim_machine *m, const sim_path *p, int interp, const sim_block *a,
                           const sim_block *b, int nchk, int nref, double *dev, double *odev);
 
+/* Locates the blocks of a part program on pass p (docs/part-program.md,
+ * "Simulating a program"): sets each block's u to the path parameter of the
+ * point of p's tool-tip curve nearest to the block's tool tip (cl.tip),
+ * searching forward from the u of the last block located within max_dist
+ * (b[0] from p->u0), so that u never decreases over those blocks. A block
+ * farther than max_dist gets the nearest point after that u but does not
+ * move the search. The search: p's tool tip sampled at 4096 intervals of u;
+ * the first stretch of that polyline after the search start within
+ * max_dist (plus the polyline's own chord error) of the tip, else the whole
+ * rest; its nearest segment; then golden-section search of |tip(u) - x|^2
+ * on the segment and its two neighbours, to the resolution of u.
+ * *bad (may be NULL): the first block farther than max_dist, -1 for none.
+ * *dist (may be NULL): that block's distance (m), or with *bad -1 the
+ * largest distance of all blocks. Returns DYN_OK (also with a block off the
+ * curve: see *bad); DYN_EINVAL (empty path or blocks, max_dist not
+ * positive); the path's status when it cannot be evaluated; DYN_ENOMEM. */
+int sim_blocks_locate(const sim_path *p, sim_blocks *b, double max_dist, int *bad, double *dist, dyn_err *err);
+
 #ifdef __cplusplus
 }
 #endif
