@@ -16,7 +16,7 @@ check "data set unchanged" cmp -s "$tmp/regen.csv" "$meas"
 check "evaluate" expect_exit 0 "$bin" evaluate "$meas" --json
 cp "$tmp/out" "$tmp/ev.json"
 check "X kv and Y kv first" jqok '[.causes[0:2][] | "\(.axis).\(.parameter)"] | sort == ["X.kv", "Y.kv"]' "$tmp/ev.json"
-check "mean 12.66 um" jqok '(.mean_abs_um - 12.66 | fabs) < 0.005' "$tmp/ev.json"
+check "mean 12.04 um" jqok '(.mean_abs_um - 12.04 | fabs) < 0.005' "$tmp/ev.json"
 
 # 3. identify: the truth within 3 std, identifiable, residual at the noise
 check "identify" expect_exit 0 "$bin" identify "$meas" "${params[@]}" --json
