@@ -85,6 +85,13 @@ struct sim_prepared {
   sim_blocks prog[SIM_MAX_SURF]; /* opts.program's blocks, copied (opts.program points here) */
   field_list fields[FL_N];
   omp_lock_t lock;      /* guards nplans and the plans[] slots */
+  /* the G1 blocks of the passes (sim_pass_blocks), kept for re-plans with
+   * other limits: built for the machine blk_key (its program tolerances and
+   * travel are the key, blocks_key_equal); guarded by blk_lock */
+  omp_lock_t blk_lock;
+  int blk_ready, blk_rc;
+  sim_machine blk_key;
+  sim_blocks blk[SIM_MAX_SURF];
   int nplans;
   plan *plans[SIM_PREPARED_MAX_PLANS];
 };
@@ -184,12 +191,45 @@ static void plan_free(plan *e) {
   free(e->geom);
 }
 
+/* Do the blocks built for machine a serve machine b: the same program
+ * tolerances and travel (the rest of what they depend on, the tool path and
+ * the kinematics, is the prepared object's)? */
+static int blocks_key_equal(const sim_machine *a, const sim_machine *b) {
+  if (a->prog.chord_tol != b->prog.chord_tol || a->prog.orient_tol != b->prog.orient_tol ||
+      a->prog.max_block != b->prog.max_block)
+    return 0;
+  for (int ax = 0; ax < SIM_NAXES; ax++)
+    if (a->axis[ax].travel_min != b->axis[ax].travel_min || a->axis[ax].travel_max != b->axis[ax].travel_max)
+      return 0;
+  return 1;
+}
+
+/* The prepared blocks of pass i for plan machine m: built on first use (for
+ * the first plan's machine), then reused by every plan whose key matches;
+ * NULL (sim_pass_plan builds its own) for the circle, smooth planning, a
+ * machine with another key, or when building them failed (the plan then
+ * fails with the same error itself). */
+static const sim_blocks *prepared_blocks(sim_prepared *p, const sim_machine *m, int i) {
+  if (p->piece.kind == SIM_PIECE_CIRCLE || m->prog.planning == SIM_PLAN_SMOOTH) return NULL;
+  omp_set_lock(&p->blk_lock);
+  if (!p->blk_ready) {
+    dyn_err err;
+    p->blk_key = *m;
+    p->blk_rc = DYN_OK;
+    for (int k = 0; k < p->tp.npass && !p->blk_rc; k++) p->blk_rc = sim_pass_blocks(m, &p->tp.pass[k], &p->blk[k], &err);
+    p->blk_ready = 1;
+  }
+  const sim_blocks *b = (!p->blk_rc && blocks_key_equal(&p->blk_key, m)) ? &p->blk[i] : NULL;
+  omp_unset_lock(&p->blk_lock);
+  return b;
+}
+
 /* Plans every pass for the plan machine e->key and cuts it with ideal axes
  * (the setpoints: the commands fine-interpolated exactly as the servo model
  * does). Its kinematics, used by the planning's inverse kinematics and the
  * ideal cut, are the prepared machine's (the post-processor's; the run
  * machine's own without post_kin, checked equal). */
-static int plan_fill(const sim_prepared *p, plan *e, dyn_err *err) {
+static int plan_fill(sim_prepared *p, plan *e, dyn_err *err) {
   const sim_machine *m = &e->key;
   const sim_toolpath *tp = &p->tp;
   int rc = DYN_OK;
@@ -203,8 +243,8 @@ static int plan_fill(const sim_prepared *p, plan *e, dyn_err *err) {
   for (int i = 0; i < tp->npass; i++) {
     const sim_path *path = &tp->pass[i];
     sim_traj set = {0};
-    rc = sim_pass_plan(m, path, p->opts.program ? &p->opts.program[i] : NULL, p->piece.kind == SIM_PIECE_CIRCLE,
-                       &e->cmd[i], err);
+    const sim_blocks *b = p->opts.program ? &p->opts.program[i] : prepared_blocks(p, m, i);
+    rc = sim_pass_plan(m, path, b, p->piece.kind == SIM_PIECE_CIRCLE, &e->cmd[i], err);
     if (!rc) rc = sim_fine_interp(&e->cmd[i], m->ctl.posctrl_cycle, &set, err);
     if (!rc) rc = sim_contour_eval(m, &p->piece, path, &set, NULL, e->geom, err);
     if (!rc && sim_cut_active(m, path)) rc = sim_cut_pass_loads(m, &p->piece, path, &e->cmd[i], &e->load[i], err);
@@ -325,6 +365,7 @@ static int prepare(const sim_machine *m, const sim_run_opts *o, sim_prepared **o
   p->opts.post_kin = NULL; /* copied into geo */
   m = &p->geo;
   omp_init_lock(&p->lock);
+  omp_init_lock(&p->blk_lock);
   int rc = sim_piece_build(m, p->opts.piece, &p->piece, err);
   if (!rc) rc = build_fields(p, err);
   if (!rc && p->opts.plan) rc = install_plan(&p->piece, p->opts.plan, p->opts.plan_npts, err);
@@ -350,6 +391,8 @@ void sim_prepared_free(sim_prepared **pp) {
     free(p->plans[i]);
   }
   omp_destroy_lock(&p->lock);
+  omp_destroy_lock(&p->blk_lock);
+  for (int i = 0; i < SIM_MAX_SURF; i++) sim_blocks_free(&p->blk[i]);
   free_fields(p);
   sim_toolpath_free(&p->tp);
   for (int i = 0; i < SIM_MAX_SURF; i++) sim_blocks_free(&p->prog[i]);

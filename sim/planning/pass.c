@@ -5,7 +5,7 @@
 
 /* The blocks `post --format mpf` writes for the pass: within the program
  * tolerances, G642 with CTOL / OTOL equal to them. */
-static int program_blocks(const sim_machine *m, const sim_path *path, sim_blocks *out, dyn_err *err) {
+int sim_pass_blocks(const sim_machine *m, const sim_path *path, sim_blocks *out, dyn_err *err) {
   sim_blocks_opts bo;
   sim_blocks_opts_init(&bo);
   bo.tol = m->prog.chord_tol;
@@ -23,7 +23,7 @@ int sim_pass_plan(const sim_machine *m, const sim_path *path, const sim_blocks *
   sim_blocks own = {0};
   int rc = DYN_OK;
   if (!program) {
-    rc = program_blocks(m, path, &own, err);
+    rc = sim_pass_blocks(m, path, &own, err);
     program = &own;
   }
   if (!rc) rc = sim_feed_plan_blocks(m, program, m->proc.feed, !m->prog.brisk, m->ctl.ipo_cycle, cmd, err);

@@ -106,6 +106,10 @@ void sim_result_free(sim_result *r);
  *     with post_kin's kinematics, and the run machine's kinematics may
  *     differ (they are the actual machine's; the other fields must still
  *     match).
+ *   the G1 blocks of the passes (program.planning blocks, no opts->program):
+ *     built once for the first plan's machine and reused by every plan with
+ *     the same program tolerances and travel (they do not depend on any
+ *     limit); a plan with others cuts its own.
  *   planned commands (both passes) and the ideal-axes deviation (geom): the
  *     above plus every parameter tagged SIM_STAGE_PLAN that is neither
  *     GEOMETRY nor POST_KIN (today every axis' travel_min/max, vmax, amax,

@@ -24,6 +24,13 @@ extern "C" {
  *     them) planned by sim_feed_plan_blocks, SOFT or BRISK as
  *     program.smoothing says.
  * Errors: those of sim_blocks_build, sim_feed_plan and sim_feed_plan_blocks. */
+/* The blocks sim_pass_plan cuts from the path when it is given none: within
+ * m's program tolerances, with G642 and CTOL / OTOL equal to them. out is
+ * filled (sim_blocks_free, also after failure); errors of sim_blocks_build.
+ * They depend on the path, m's kinematics and travel and the program
+ * tolerances only (not on any servo or planning limit). */
+int sim_pass_blocks(const sim_machine *m, const sim_path *path, sim_blocks *out, dyn_err *err);
+
 int sim_pass_plan(const sim_machine *m, const sim_path *path, const sim_blocks *program, int curve, sim_traj *cmd,
                   dyn_err *err);
 
