@@ -470,8 +470,8 @@ static int cut_pass(const sim_machine *m, const sim_piece *pc, const sim_path *p
   sim_contour_opts co = {sim_v3(0, 0, 0), 0, gen};
   int rc = sim_contour_eval(m, pc, path, act, &co, r->dev, err);
   if (!rc && path->surface >= 0) rc = sim_cut_pass_deflection(m, pc, path, act, gen, r->defl, err);
-  for (int k = 0; !rc && k < pc->npts; k++)
-    if (pc->pts[k].surface == path->surface && path->surface >= 0) r->dev[k] += r->defl[k];
+  for (int k = 0; !rc && path->surface >= 0 && k < pc->npts; k++)
+    if (pc->pts[k].surface == path->surface) r->dev[k] += r->defl[k];
   free(gen);
   return rc;
 }
@@ -481,10 +481,10 @@ static int follow(const sim_machine *m, const plan *e, int i, sim_servo_opts *so
                   dyn_err *err) {
   const sim_traj *cmd = &e->cmd[i];
   sim_traj fine = {0};
-  int rc = DYN_OK, r = (int)lround(cmd->dt / m->ctl.posctrl_cycle);
+  int rc = DYN_OK;
   so->load = NULL;
   if (e->load[i].n == cmd->n) {
-    rc = sim_cut_loads_fine(&e->load[i], m->ctl.posctrl_cycle, (cmd->n - 1) * r + 1, &fine, err);
+    rc = sim_cut_loads_fine(&e->load[i], m->ctl.posctrl_cycle, &fine, err);
     so->load = &fine;
   }
   if (!rc) rc = sim_servo_follow(m, cmd, so, set, act, err);

@@ -54,8 +54,25 @@ static void tool_frame(sim_vec3 vel, sim_vec3 axis, sim_vec3 normal, sim_vec3 *e
   *ey = sim_v3_cross(axis, *ex);
 }
 
-static int state_kc(const sim_machine *m, const sim_kin_cache *kc, const sim_piece *pc, const sim_path *path,
-                    const sim_traj *t, int i, sim_cut_state *st, dyn_err *err) {
+/* What every sample of a pass shares: the machine, its prepared kinematics,
+ * the material and the tool (made once, not per sample). */
+typedef struct cut_ctx {
+  const sim_machine *m;
+  sim_kin_cache kc;
+  sim_cut_material mat;
+  sim_cut_tool tool;
+} cut_ctx;
+
+static void ctx_init(cut_ctx *c, const sim_machine *m) {
+  c->m = m;
+  sim_kin_prepare(&m->kin, &c->kc);
+  sim_cut_from_machine(m, &c->mat, &c->tool);
+}
+
+static int state_kc(const cut_ctx *c, const sim_piece *pc, const sim_path *path, const sim_traj *t, int i,
+                    sim_cut_state *st, dyn_err *err) {
+  const sim_machine *m = c->m;
+  const sim_kin_cache *kc = &c->kc;
   sim_vec3 ta, tb, aa, ab, bottom, ruling, normal;
   pose(kc, t, i, &st->tip, &st->axis);
   pose(kc, t, i - 1, &ta, &aa);
@@ -64,20 +81,17 @@ static int state_kc(const sim_machine *m, const sim_kin_cache *kc, const sim_pie
   sim_vec3 vel = span > 0 ? sim_v3_scale(sim_v3_sub(tb, ta), 1.0 / (span * t->dt)) : (sim_vec3){0, 0, 0};
   wall(pc, path, t->u[i], &bottom, &ruling, &normal);
   tool_frame(vel, st->axis, normal, &st->ex, &st->ey);
-  sim_cut_material mat;
-  sim_cut_tool tool;
-  sim_cut_from_machine(m, &mat, &tool);
-  double z_top = fmin(m->proc.flute_length, tool.stickout);
+  double z_top = fmin(m->proc.flute_length, c->tool.stickout);
   double z0 = fmin(fmax(0.0, sim_v3_dot(sim_v3_sub(bottom, st->tip), st->axis)), 0.5 * z_top);
   double ap = fmin(sim_v3_norm(ruling), z_top - z0);
   double speed = sim_v3_norm(sim_v3_sub(vel, sim_v3_scale(st->axis, sim_v3_dot(vel, st->axis))));
-  double c = speed / (m->proc.teeth * m->proc.spindle_rpm / 60.0);
+  double ft = speed / (m->proc.teeth * m->proc.spindle_rpm / 60.0);
   /* the wall lies at -normal: on -y of the tool frame the flutes leave it (climb) */
-  sim_cut_engagement e = {m->proc.radial_depth, ap, z0, fmax(c, SIM_CUT_C_MIN),
+  sim_cut_engagement e = {m->proc.radial_depth, ap, z0, fmax(ft, SIM_CUT_C_MIN),
                           sim_v3_dot(normal, st->ey) > 0 ? SIM_CUT_DOWN : SIM_CUT_UP};
-  int rc = sim_cut_load_mean(&mat, &tool, &e, &st->load, err);
+  int rc = sim_cut_load_mean(&c->mat, &c->tool, &e, &st->load, err);
   if (rc) return dyn_err_prefix(err, "cutting forces");
-  double scale = c < SIM_CUT_C_MIN ? c / SIM_CUT_C_MIN : 1.0;
+  double scale = ft < SIM_CUT_C_MIN ? ft / SIM_CUT_C_MIN : 1.0;
   for (int k = 0; k < 3; k++) st->load.f[k] *= scale;
   st->force = sim_v3_add(sim_v3_add(sim_v3_scale(st->ex, st->load.f[0]), sim_v3_scale(st->ey, st->load.f[1])),
                          sim_v3_scale(st->axis, st->load.f[2]));
@@ -88,9 +102,9 @@ int sim_cut_state_at(const sim_machine *m, const sim_piece *pc, const sim_path *
                      sim_cut_state *st, dyn_err *err) {
   if (!m || !pc || !path || !t || !st || i < 0 || i >= t->n || path->surface < 0 || path->surface >= pc->nsurf)
     return dyn_err_set(err, DYN_EINVAL, "cutting forces: bad arguments");
-  sim_kin_cache kc;
-  sim_kin_prepare(&m->kin, &kc);
-  return state_kc(m, &kc, pc, path, t, i, st, err);
+  cut_ctx c;
+  ctx_init(&c, m);
+  return state_kc(&c, pc, path, t, i, st, err);
 }
 
 /* The contact point (line of action on the tool) for axis positions q. */
@@ -100,10 +114,11 @@ static sim_vec3 contact(const sim_kin_cache *kc, const double *q, double z_actio
   return sim_v3_axpy(z_action, axis, tip);
 }
 
-/* Generalised forces: F . d(contact)/dq_ax by forward differences. */
+/* Generalised forces: F . d(contact)/dq_ax by forward differences (the
+ * contact point at q itself from the state's pose). */
 static void axis_loads(const sim_kin_cache *kc, const double *q, const sim_cut_state *st, double *out) {
   const double step = 1e-7;
-  sim_vec3 c0 = contact(kc, q, st->load.z_action);
+  sim_vec3 c0 = sim_v3_axpy(st->load.z_action, st->axis, st->tip);
   for (int ax = 0; ax < SIM_NAXES; ax++) {
     double qq[SIM_NAXES];
     memcpy(qq, q, sizeof qq);
@@ -119,28 +134,27 @@ int sim_cut_pass_loads(const sim_machine *m, const sim_piece *pc, const sim_path
   if (rc) return rc;
   memcpy(out->u, t->u, (size_t)t->n * sizeof *out->u);
   if (!sim_cut_active(m, path)) return DYN_OK;
-  sim_kin_cache kc;
-  sim_kin_prepare(&m->kin, &kc);
+  cut_ctx c;
+  ctx_init(&c, m);
   for (int i = 0; i < t->n; i++) {
     sim_cut_state st;
-    rc = state_kc(m, &kc, pc, path, t, i, &st, err);
+    rc = state_kc(&c, pc, path, t, i, &st, err);
     if (rc) {
       sim_traj_free(out);
       return rc;
     }
-    axis_loads(&kc, t->q + (size_t)i * SIM_NAXES, &st, out->q + (size_t)i * SIM_NAXES);
+    axis_loads(&c.kc, t->q + (size_t)i * SIM_NAXES, &st, out->q + (size_t)i * SIM_NAXES);
   }
   return DYN_OK;
 }
 
-int sim_cut_loads_fine(const sim_traj *load, double dt, int n, sim_traj *out, dyn_err *err) {
+int sim_cut_loads_fine(const sim_traj *load, double dt, sim_traj *out, dyn_err *err) {
+  int r = (int)lround(load->dt / dt), n = (load->n - 1) * r + 1;
   int rc = sim_traj_alloc(out, n, dt, err);
   if (rc) return rc;
-  int r = (int)lround(load->dt / dt);
   for (int i = 0; i < n; i++) {
     int k = i / r, k1 = k + 1 < load->n ? k + 1 : k;
-    k = k < load->n ? k : load->n - 1;
-    double f = (double)(i - (i / r) * r) / r;
+    double f = (double)(i - k * r) / r;
     for (int ax = 0; ax < SIM_NAXES; ax++) {
       double a = load->q[(size_t)k * SIM_NAXES + ax], b = load->q[(size_t)k1 * SIM_NAXES + ax];
       out->q[(size_t)i * SIM_NAXES + ax] = a + f * (b - a);
@@ -151,21 +165,18 @@ int sim_cut_loads_fine(const sim_traj *load, double dt, int n, sim_traj *out, dy
 
 int sim_cut_pass_deflection(const sim_machine *m, const sim_piece *pc, const sim_path *path, const sim_traj *act,
                             const int *gen, double *defl, dyn_err *err) {
-  sim_kin_cache kc;
-  sim_kin_prepare(&m->kin, &kc);
-  sim_cut_material mat;
-  sim_cut_tool tool;
-  sim_cut_from_machine(m, &mat, &tool);
+  cut_ctx c;
+  ctx_init(&c, m);
   for (int k = 0; k < pc->npts; k++) {
     const sim_mpoint *pt = &pc->pts[k];
     if (pt->surface != path->surface) continue;
     defl[k] = 0;
     if (!sim_cut_active(m, path) || gen[k] < 0) continue;
     sim_cut_state st;
-    int rc = state_kc(m, &kc, pc, path, act, gen[k], &st, err);
+    int rc = state_kc(&c, pc, path, act, gen[k], &st, err);
     if (rc) return dyn_err_prefix(err, "point %d", k + 1);
-    double z = fmin(fmax(sim_v3_dot(sim_v3_sub(pt->p, st.tip), st.axis), 0.0), tool.stickout), d[2];
-    rc = sim_cut_deflection(&tool, st.load.f, st.load.z_lo, st.load.z_hi, z, d, err);
+    double z = fmin(fmax(sim_v3_dot(sim_v3_sub(pt->p, st.tip), st.axis), 0.0), c.tool.stickout), d[2];
+    rc = sim_cut_deflection(&c.tool, st.load.f, st.load.z_lo, st.load.z_hi, z, d, err);
     if (rc) return dyn_err_prefix(err, "tool deflection at point %d", k + 1);
     defl[k] = sim_v3_dot(sim_v3_add(sim_v3_scale(st.ex, d[0]), sim_v3_scale(st.ey, d[1])), pt->n);
   }

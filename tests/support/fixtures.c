@@ -43,9 +43,8 @@ void tu_cut_pass(const sim_machine *plan_m, const sim_machine *act, const sim_pi
   sim_servo_opts so;
   sim_servo_opts_init(&so);
   if (sim_cut_active(plan_m, path)) {
-    int r = (int)lround(cmd->dt / act->ctl.posctrl_cycle);
     if (sim_cut_pass_loads(plan_m, pc, path, cmd, &load, &err) ||
-        sim_cut_loads_fine(&load, act->ctl.posctrl_cycle, (cmd->n - 1) * r + 1, &fine, &err))
+        sim_cut_loads_fine(&load, act->ctl.posctrl_cycle, &fine, &err))
       fail_msg("cutting loads: %s", err.msg);
     so.load = &fine;
   }

@@ -59,9 +59,10 @@ int sim_cut_pass_loads(const sim_machine *m, const sim_piece *pc, const sim_path
                        sim_traj *out, dyn_err *err);
 
 /* The loads of sim_cut_pass_loads (at the interpolation cycle) for the
- * servo: linearly interpolated to n samples at the position-control cycle
- * dt (load->dt a whole multiple of it); out allocated here. */
-int sim_cut_loads_fine(const sim_traj *load, double dt, int n, sim_traj *out, dyn_err *err);
+ * servo: linearly interpolated to the position-control cycle dt (load->dt a
+ * whole multiple of it), (load->n - 1) load->dt / dt + 1 samples, as many as
+ * the servo's setpoints of the same commands; out allocated here. */
+int sim_cut_loads_fine(const sim_traj *load, double dt, sim_traj *out, dyn_err *err);
 
 /* The tool's deflection at every measuring point of this pass, along its
  * outward normal (m; positive = the tool pushed off the wall, material
