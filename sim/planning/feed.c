@@ -253,7 +253,6 @@ static int plan_split(const sim_machine *m, const sim_blocks *b, int k, double f
 int sim_feed_plan_blocks(const sim_machine *m, const sim_blocks *b, double feed, int soft, double dt,
                          sim_traj *out, dyn_err *err) {
   if (out) memset(out, 0, sizeof *out);
-  static const sim_path dummy = {NULL, NULL, 0.0, 1.0, -1, 0};
   if (!m || !b || !b->b || !out)
     return dyn_err_set(err, DYN_EINVAL, "feed planning: machine, blocks and output are required");
   int rc = check_limits(m, feed, dt, err);
@@ -271,8 +270,7 @@ int sim_feed_plan_blocks(const sim_machine *m, const sim_blocks *b, double feed,
   feed_ws w;
   memset(&w, 0, sizeof w);
   w.m = m;
-  w.path = &dummy;
-  w.blk = b;
+  w.blk = b; /* w.path: the blocks' chord range, set with their table */
   w.soft = soft;
   w.feed = feed;
   w.dt = dt;

@@ -151,9 +151,8 @@ static void add_event(feed_ws *w, double s, int kind) {
 static void transitions(feed_ws *w, const double *rate) {
   int nb = w->blk->n;
   for (int k = 1; k + 1 < nb; k++) {
-    double vk = kink_speed(w, k), d = 0;
+    double vk = kink_speed(w, k), d = vk < dmin(rate[k], rate[k + 1]) ? w->blend[k] : 0;
     w->blend[k] = 0;
-    if (w->blk->b[k].ctol > 0 && vk < dmin(rate[k], rate[k + 1])) d = blend_length(w, k);
     if (d > 1e-3 * w->h) {
       w->blend[k] = d;
       blend_limits(w, k, d);
@@ -180,16 +179,17 @@ static void table_limits(feed_ws *w, const double *rate, double *ablk) {
   lookahead(w, ablk);
 }
 
-/* Node spacing: FEED_TABLE_DS, or finer so that a rounding spans at least
- * four intervals (from the geometry alone, never from the limits, so that
- * the discretisation does not change when a limit does). */
-static double node_spacing(const feed_ws *w) {
+/* The rounding that fits each G642 transition (w->blend[k]; 0 for G64: the
+ * kink rule then decides whether it is used, transitions) and the node
+ * spacing: FEED_TABLE_DS, or finer so that a rounding spans at least four
+ * intervals (from the geometry alone, never from the limits, so that the
+ * discretisation does not change when a limit does). */
+static double roundings_fit(feed_ws *w) {
   double h = FEED_TABLE_DS;
-  for (int k = 1; k + 1 < w->blk->n; k++)
-    if (w->blk->b[k].ctol > 0) {
-      double d = blend_length(w, k);
-      if (d > 0) h = dmin(h, 0.5 * d);
-    }
+  for (int k = 1; k + 1 < w->blk->n; k++) {
+    w->blend[k] = w->blk->b[k].ctol > 0 ? blend_length(w, k) : 0;
+    if (w->blend[k] > 0) h = dmin(h, 0.5 * w->blend[k]);
+  }
   return h;
 }
 
@@ -225,7 +225,7 @@ int feed_blocks_table(feed_ws *w, dyn_err *err) {
   int rc = rate ? alloc_blocks(w, err) : dyn_err_set(err, DYN_ENOMEM, "feed planning: out of memory for %d blocks", nb);
   if (!rc) rc = block_geometry(w, rate, err);
   if (!rc) {
-    double len = w->s_end[nb - 1], n = fmin(fmax(ceil(len / node_spacing(w)), FEED_TABLE_MIN), FEED_TABLE_MAX);
+    double len = w->s_end[nb - 1], n = fmin(fmax(ceil(len / roundings_fit(w)), FEED_TABLE_MIN), FEED_TABLE_MAX);
     w->n = (int)n;
     w->h = len / w->n;
     w->bpath = (sim_path){NULL, NULL, 0.0, len, -1, 0};
@@ -235,6 +235,12 @@ int feed_blocks_table(feed_ws *w, dyn_err *err) {
   if (!rc) table_limits(w, rate, rate + nb);
   free(rate);
   return rc;
+}
+
+/* The fraction of block k at chord position s, 0 .. 1. */
+static double fraction(const feed_ws *w, double s, int k) {
+  double f = (s - w->s_end[k - 1]) / (w->s_end[k] - w->s_end[k - 1]);
+  return f < 0 ? 0 : (f > 1 ? 1 : f);
 }
 
 /* The block that holds chord position s, searching on from k. */
@@ -258,8 +264,7 @@ static void position(const feed_ws *w, double s, int k, double *q) {
       q[ax] = b[j].q[ax] + (x - d) * G(j)[ax] + x * x * (G(j + 1)[ax] - G(j)[ax]) / (4 * d);
     return;
   }
-  double f = (s - w->s_end[k - 1]) / (w->s_end[k] - w->s_end[k - 1]);
-  f = f < 0 ? 0 : (f > 1 ? 1 : f);
+  double f = fraction(w, s, k);
   for (int ax = 0; ax < SIM_NAXES; ax++) q[ax] = b[k - 1].q[ax] + f * (b[k].q[ax] - b[k - 1].q[ax]);
 }
 
@@ -291,8 +296,7 @@ void feed_blocks_path_u(feed_ws *w) {
   for (int i = 0; i < w->n_out; i++) {
     double s = w->u_out[i];
     k = block_of(w, s, k);
-    double f = (s - w->s_end[k - 1]) / (w->s_end[k] - w->s_end[k - 1]);
-    f = f < 0 ? 0 : (f > 1 ? 1 : f);
+    double f = fraction(w, s, k);
     w->u_out[i] = b[k - 1].u + f * (b[k].u - b[k - 1].u);
   }
 }
