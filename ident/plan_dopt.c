@@ -7,6 +7,7 @@
 #include <string.h>
 
 #include "dynacc/ident/plan_design.h"
+#include "ident_chol_impl.h"
 
 void ident_dopt_problem_init(ident_dopt_problem *pb) {
   memset(pb, 0, sizeof *pb);
@@ -117,50 +118,6 @@ static void info_matrix(const ident_dopt_problem *pb, const int *sel, int nsel, 
   }
 }
 
-/* In-place lower Cholesky factor of the SPD M; log det into *logdet.
- * Returns 0, or -1 when M is not positive definite (rounding). */
-static int cholesky(double *M, int n, double *logdet) {
-  double ld = 0;
-  for (int j = 0; j < n; j++) {
-    double d = M[j * n + j];
-    for (int k = 0; k < j; k++) d -= M[j * n + k] * M[j * n + k];
-    if (!(d > 0)) return -1;
-    double l = sqrt(d);
-    M[j * n + j] = l;
-    ld += 2 * log(l);
-    for (int i = j + 1; i < n; i++) {
-      double s = M[i * n + j];
-      for (int k = 0; k < j; k++) s -= M[i * n + k] * M[j * n + k];
-      M[i * n + j] = s / l;
-    }
-  }
-  *logdet = ld;
-  return 0;
-}
-
-/* y = L^-1 x (forward substitution). */
-static void lsolve(const double *L, int n, const double *x, double *y) {
-  for (int i = 0; i < n; i++) {
-    double s = x[i];
-    for (int k = 0; k < i; k++) s -= L[i * n + k] * y[k];
-    y[i] = s / L[i * n + i];
-  }
-}
-
-/* inv = (L L^T)^-1, full. w: n scratch. */
-static void chol_inverse(const double *L, int n, double *inv, double *w) {
-  for (int c = 0; c < n; c++) {
-    for (int i = 0; i < n; i++) w[i] = i == c;
-    lsolve(L, n, w, w);
-    for (int i = n - 1; i >= 0; i--) {  /* back substitution with L^T */
-      double s = w[i];
-      for (int k = i + 1; k < n; k++) s -= L[k * n + i] * w[k];
-      w[i] = s / L[i * n + i];
-    }
-    for (int i = 0; i < n; i++) inv[i * n + c] = w[i];
-  }
-}
-
 static int not_pd(dyn_err *err) {
   return dyn_err_set(err, DYN_EINTERNAL, "plan design: the information matrix lost positive definiteness (rounding)");
 }
@@ -175,8 +132,8 @@ int ident_dopt_eval(const ident_dopt_problem *pb, const int *sel, int nsel, doub
   double *M = malloc((size_t)n * (size_t)(n + 1) * sizeof *M);
   if (!M) return dyn_err_set(err, DYN_ENOMEM, "plan design: out of memory");
   info_matrix(pb, sel, nsel, M);
-  int rc = cholesky(M, n, logdet) ? not_pd(err) : DYN_OK;
-  if (!rc && cov) chol_inverse(M, n, cov, M + (size_t)n * (size_t)n);
+  int rc = ident_chol(M, n, logdet) ? not_pd(err) : DYN_OK;
+  if (!rc && cov) ident_chol_inverse(M, n, cov, M + (size_t)n * (size_t)n);
   free(M);
   return rc;
 }
@@ -191,7 +148,7 @@ static int best_addition(const ident_dopt_problem *pb, const counts *c, const un
   double bestd = -1;
   for (int i = 0; i < pb->ncand; i++) {
     if (chosen[i] || !can_add(c, pb, i)) continue;
-    lsolve(L, n, row(pb, i), y);
+    ident_chol_lsolve(L, n, row(pb, i), y);
     double d = 0;
     for (int k = 0; k < n; k++) d += y[k] * y[k];
     if (d > bestd) bestd = d, best = i;
@@ -214,7 +171,7 @@ int ident_dopt_greedy(const ident_dopt_problem *pb, int *sel, dyn_err *err) {
   double ld;
   for (int k = 0; k < nsel && !rc; k++) {
     info_matrix(pb, sel, k, M);
-    if (cholesky(M, n, &ld)) rc = not_pd(err);
+    if (ident_chol(M, n, &ld)) rc = not_pd(err);
     int b = rc ? -1 : best_addition(pb, &c, chosen, M, M + (size_t)n * (size_t)n);
     if (!rc && b < 0) rc = dyn_err_set(err, DYN_EINTERNAL, "plan design: greedy step %d found no candidate", k + 1);
     if (rc) break;
@@ -252,7 +209,7 @@ static int xwork_alloc(xwork *w, const ident_dopt_problem *pb) {
 /* A_j = M^-1 x_j and d_j for every candidate, from the factor in w->M. */
 static void leverages(const ident_dopt_problem *pb, xwork *w) {
   int n = pb->nunk;
-  chol_inverse(w->M, n, w->Minv, w->w);
+  ident_chol_inverse(w->M, n, w->Minv, w->w);
   for (int j = 0; j < pb->ncand; j++) {
     const double *x = row(pb, j);
     double *a = w->A + (size_t)j * (size_t)n, d = 0;
@@ -298,7 +255,7 @@ static int exchange_loop(const ident_dopt_problem *pb, int *sel, int nsel, xwork
   for (int p = 0; p < nsel; p++) w->chosen[sel[p]] = 1, count_add(&c, pb, sel[p], 1);
   double ld;
   info_matrix(pb, sel, nsel, w->M);
-  if (cholesky(w->M, pb->nunk, &ld)) return not_pd(err);
+  if (ident_chol(w->M, pb->nunk, &ld)) return not_pd(err);
   while (*nswaps < pb->max_swaps) {
     leverages(pb, w);
     swap s = best_swap(pb, sel, nsel, &c, w);
@@ -308,10 +265,10 @@ static int exchange_loop(const ident_dopt_problem *pb, int *sel, int nsel, xwork
     double ld_new;
     info_matrix(pb, sel, nsel, w->M);
     /* recomputed, not updated: the criterion of the new set itself decides */
-    if (cholesky(w->M, pb->nunk, &ld_new) || !(ld_new > ld)) {
+    if (ident_chol(w->M, pb->nunk, &ld_new) || !(ld_new > ld)) {
       sel[s.pos] = out;
       info_matrix(pb, sel, nsel, w->M);
-      if (cholesky(w->M, pb->nunk, &ld)) return not_pd(err);
+      if (ident_chol(w->M, pb->nunk, &ld)) return not_pd(err);
       break;
     }
     ld = ld_new;

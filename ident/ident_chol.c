@@ -1,0 +1,44 @@
+/* Dense Cholesky factor, triangular solve and inverse (ident_chol_impl.h). */
+#include "ident_chol_impl.h"
+
+#include <math.h>
+
+int ident_chol(double *M, int n, double *logdet) {
+  double ld = 0;
+  for (int j = 0; j < n; j++) {
+    double d = M[j * n + j];
+    for (int k = 0; k < j; k++) d -= M[j * n + k] * M[j * n + k];
+    if (!(d > 0)) return -1;
+    double l = sqrt(d);
+    M[j * n + j] = l;
+    ld += 2 * log(l);
+    for (int i = j + 1; i < n; i++) {
+      double s = M[i * n + j];
+      for (int k = 0; k < j; k++) s -= M[i * n + k] * M[j * n + k];
+      M[i * n + j] = s / l;
+    }
+  }
+  if (logdet) *logdet = ld;
+  return 0;
+}
+
+void ident_chol_lsolve(const double *L, int n, const double *x, double *y) {
+  for (int i = 0; i < n; i++) {
+    double s = x[i];
+    for (int k = 0; k < i; k++) s -= L[i * n + k] * y[k];
+    y[i] = s / L[i * n + i];
+  }
+}
+
+void ident_chol_inverse(const double *L, int n, double *inv, double *w) {
+  for (int c = 0; c < n; c++) {
+    for (int i = 0; i < n; i++) w[i] = i == c;
+    ident_chol_lsolve(L, n, w, w);
+    for (int i = n - 1; i >= 0; i--) { /* back substitution with L^T */
+      double s = w[i];
+      for (int k = i + 1; k < n; k++) s -= L[k * n + i] * w[k];
+      w[i] = s / L[i * n + i];
+    }
+    for (int i = 0; i < n; i++) inv[i * n + c] = w[i];
+  }
+}

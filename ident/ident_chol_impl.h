@@ -1,0 +1,19 @@
+/* Dense Cholesky of the small symmetric positive definite matrices of the
+ * identification module (n <= IDENT_MAX_UNKNOWNS), in ident/ident_chol.c
+ * (internal, not installed): the plan design's information matrix and the
+ * screening's posterior precision. Row-major, n x n. */
+#ifndef IDENT_CHOL_IMPL_H
+#define IDENT_CHOL_IMPL_H
+
+/* In-place lower Cholesky factor of the SPD M (the strict upper part is
+ * left as it was); log det M into *logdet (may be NULL). Returns 0, or -1
+ * when M is not positive definite (a pivot <= 0). */
+int ident_chol(double *M, int n, double *logdet);
+
+/* y = L^-1 x (forward substitution; y may be x). */
+void ident_chol_lsolve(const double *L, int n, const double *x, double *y);
+
+/* inv = (L L^T)^-1, full n x n. w: n scratch. */
+void ident_chol_inverse(const double *L, int n, double *inv, double *w);
+
+#endif
