@@ -57,6 +57,7 @@ enum {
   FL_GEOMETRY = 0, /* must equal the prepared machine's (else refused) */
   FL_PLAN,         /* the plan cache key: the plan is computed with the run machine's values */
   FL_RECUT,        /* contour-stage fields a run may change that the plan's geom was cut with */
+  FL_MOTION,       /* with the plan, the key of a kept actual motion: every servo-stage field */
   FL_N
 };
 
@@ -74,6 +75,16 @@ typedef struct plan {
   double cut_time;
   omp_lock_t busy;      /* held by the thread that fills it */
 } plan;
+
+/* The actual motion of a run (opts.reuse_motion): the servo's output for
+ * plan e and the run machine key's servo-stage fields (FL_MOTION). */
+typedef struct motion {
+  const plan *e;
+  sim_machine key;
+  int npass;
+  sim_traj act[SIM_MAX_SURF];
+  unsigned long used;   /* the prepared object's clock when last used (0: empty slot) */
+} motion;
 
 struct sim_prepared {
   sim_run_opts opts;
@@ -94,6 +105,10 @@ struct sim_prepared {
   sim_blocks blk[SIM_MAX_SURF];
   int nplans;
   plan *plans[SIM_PREPARED_MAX_PLANS];
+  omp_lock_t mot_lock;  /* guards motions[] and clock */
+  motion motions[SIM_PREPARED_MAX_MOTIONS];
+  unsigned long clock;
+  long motion_hits;
 };
 
 
@@ -117,6 +132,15 @@ static int field_class(const sim_param_desc *d, int axis, int post_kin, int circ
   return -1;
 }
 
+static void add_field(field_list *l, const sim_param_desc *d, int a) {
+  field_ref *f = &l->f[l->n++];
+  f->p = d;
+  f->axis = a;
+  f->off = sim_param_offset(d, a);
+  f->is_string = d->type == SIM_PT_STRING;
+  f->size = f->is_string ? (size_t)d->max_lin + 1 : d->type == SIM_PT_REAL ? sizeof(double) : sizeof(int);
+}
+
 static int build_fields(sim_prepared *p, dyn_err *err) {
   size_t max = 0;
   for (const sim_param_desc *d = sim_param_table; d->name; d++) max += SIM_NAXES;
@@ -130,13 +154,8 @@ static int build_fields(sim_prepared *p, dyn_err *err) {
     for (int a = 0; a < (per_axis ? SIM_NAXES : 1); a++) {
       if (!sim_param_applies(d, a)) continue;
       int k = field_class(d, a, p->post_kin, circle);
-      if (k < 0) continue;
-      field_ref *f = &p->fields[k].f[p->fields[k].n++];
-      f->p = d;
-      f->axis = a;
-      f->off = sim_param_offset(d, a);
-      f->is_string = d->type == SIM_PT_STRING;
-      f->size = f->is_string ? (size_t)d->max_lin + 1 : d->type == SIM_PT_REAL ? sizeof(double) : sizeof(int);
+      if (k >= 0) add_field(&p->fields[k], d, a);
+      if (d->stages & SIM_STAGE_SERVO) add_field(&p->fields[FL_MOTION], d, a);
     }
   }
   return DYN_OK;
@@ -366,6 +385,7 @@ static int prepare(const sim_machine *m, const sim_run_opts *o, sim_prepared **o
   m = &p->geo;
   omp_init_lock(&p->lock);
   omp_init_lock(&p->blk_lock);
+  omp_init_lock(&p->mot_lock);
   int rc = sim_piece_build(m, p->opts.piece, &p->piece, err);
   if (!rc) rc = build_fields(p, err);
   if (!rc && p->opts.plan) rc = install_plan(&p->piece, p->opts.plan, p->opts.plan_npts, err);
@@ -392,6 +412,9 @@ void sim_prepared_free(sim_prepared **pp) {
   }
   omp_destroy_lock(&p->lock);
   omp_destroy_lock(&p->blk_lock);
+  omp_destroy_lock(&p->mot_lock);
+  for (int k = 0; k < SIM_PREPARED_MAX_MOTIONS; k++)
+    for (int i = 0; i < SIM_MAX_SURF; i++) sim_traj_free(&p->motions[k].act[i]);
   for (int i = 0; i < SIM_MAX_SURF; i++) sim_blocks_free(&p->blk[i]);
   free_fields(p);
   sim_toolpath_free(&p->tp);
@@ -402,6 +425,14 @@ void sim_prepared_free(sim_prepared **pp) {
 }
 
 const sim_piece *sim_prepared_piece(const sim_prepared *p) { return p ? &p->piece : NULL; }
+
+long sim_prepared_motion_hits(const sim_prepared *p) {
+  if (!p) return 0;
+  omp_set_lock((omp_lock_t *)&p->mot_lock);
+  long h = p->motion_hits;
+  omp_unset_lock((omp_lock_t *)&p->mot_lock);
+  return h;
+}
 
 static int check_machine(const sim_prepared *p, const sim_machine *m, dyn_err *err) {
   if (!p || !m) return dyn_err_set(err, DYN_EINVAL, "simulation: missing prepared object or machine");
@@ -493,43 +524,96 @@ static int follow(const sim_machine *m, const plan *e, int i, sim_servo_opts *so
   return rc;
 }
 
-/* Runs every planned pass through the servo model (or ideal axes) and cuts
- * it with the actual motion. */
-static int cut_passes(const sim_prepared *p, const sim_machine *m, const plan *e, sim_servo_opts *so, sim_result *r,
-                      dyn_err *err) {
-  const sim_toolpath *tp = p->piece.kind == SIM_PIECE_CIRCLE ? &e->tp : &p->tp;
-  const sim_run_opts *o = &p->opts;
-  for (int i = 0; i < e->npass; i++) {
-    sim_traj set = {0}, act = {0};
-    int rc;
-    if (o->ideal) {
-      rc = sim_fine_interp(&e->cmd[i], m->ctl.posctrl_cycle, &set, err);
-      if (!rc) rc = sim_traj_copy(&act, &set, err);
-    } else {
-      rc = follow(m, e, i, so, o->keep_motion ? &set : NULL, &act, err);
-    }
-    if (!rc) rc = cut_pass(m, &r->piece, &tp->pass[i], &act, r, err);
-    if (!rc && o->keep_motion) {
-      r->setpoint[i] = set;
-      r->actual[i] = act;
-    } else {
-      sim_traj_free(&set);
-      sim_traj_free(&act);
-    }
-    if (rc) return dyn_err_prefix(err, "pass %d", i + 1);
+/* The motion of pass i: ideal axes, or the servo run. set is kept only
+ * with keep_motion. */
+static int pass_motion(const sim_prepared *p, const sim_machine *m, const plan *e, int i, sim_servo_opts *so,
+                       sim_traj *set, sim_traj *act, dyn_err *err) {
+  if (!p->opts.ideal) return follow(m, e, i, so, p->opts.keep_motion ? set : NULL, act, err);
+  int rc = sim_fine_interp(&e->cmd[i], m->ctl.posctrl_cycle, set, err);
+  return rc ? rc : sim_traj_copy(act, set, err);
+}
+
+/* ---- the kept actual motions (opts.reuse_motion) ---- */
+
+static int motion_reusable(const sim_prepared *p, int own) {
+  return p->opts.reuse_motion && !p->opts.ideal && !p->opts.keep_motion && !own;
+}
+
+/* Copies the kept motion of plan e for m into act (1), or 0 when none. */
+static int motion_get(sim_prepared *p, const plan *e, const sim_machine *m, sim_traj *act, dyn_err *err) {
+  int found = 0, rc = DYN_OK;
+  omp_set_lock(&p->mot_lock);
+  for (int k = 0; k < SIM_PREPARED_MAX_MOTIONS && !found; k++) {
+    motion *mo = &p->motions[k];
+    if (!mo->used || mo->e != e || fields_diff(&p->fields[FL_MOTION], &mo->key, m)) continue;
+    found = 1;
+    p->motion_hits++;
+    mo->used = ++p->clock;
+    for (int i = 0; i < mo->npass && !rc; i++) rc = sim_traj_copy(&act[i], &mo->act[i], err);
   }
-  r->npass = e->npass;
-  return DYN_OK;
+  omp_unset_lock(&p->mot_lock);
+  if (rc) {
+    for (int i = 0; i < SIM_MAX_SURF; i++) sim_traj_free(&act[i]);
+    return 0; /* out of memory: simulate instead */
+  }
+  return found;
+}
+
+/* Keeps a copy of the motion act (npass) of plan e for m, in the least
+ * recently used slot. Out of memory: nothing kept. */
+static void motion_put(sim_prepared *p, const plan *e, const sim_machine *m, const sim_traj *act, int npass) {
+  omp_set_lock(&p->mot_lock);
+  motion *mo = &p->motions[0];
+  for (int k = 1; k < SIM_PREPARED_MAX_MOTIONS; k++)
+    if (p->motions[k].used < mo->used) mo = &p->motions[k];
+  for (int i = 0; i < SIM_MAX_SURF; i++) sim_traj_free(&mo->act[i]);
+  mo->used = 0;
+  int rc = DYN_OK;
+  for (int i = 0; i < npass && !rc; i++) rc = sim_traj_copy(&mo->act[i], &act[i], NULL);
+  if (!rc) {
+    mo->e = e;
+    mo->key = *m;
+    mo->npass = npass;
+    mo->used = ++p->clock;
+  }
+  omp_unset_lock(&p->mot_lock);
+}
+
+/* Runs every planned pass through the servo model (or ideal axes), or takes
+ * the kept motion, and cuts it with the actual motion. */
+static int cut_passes(sim_prepared *p, const sim_machine *m, const plan *e, int own, sim_servo_opts *so,
+                      sim_result *r, dyn_err *err) {
+  const sim_toolpath *tp = p->piece.kind == SIM_PIECE_CIRCLE ? &e->tp : &p->tp;
+  int reuse = motion_reusable(p, own);
+  sim_traj set[SIM_MAX_SURF] = {{0}}, act[SIM_MAX_SURF] = {{0}};
+  int kept = reuse && motion_get(p, e, m, act, err), rc = DYN_OK, i;
+  for (i = 0; i < e->npass && !rc; i++) {
+    if (!kept) rc = pass_motion(p, m, e, i, so, &set[i], &act[i], err);
+    if (!rc) rc = cut_pass(m, &r->piece, &tp->pass[i], &act[i], r, err);
+  }
+  if (rc) dyn_err_prefix(err, "pass %d", i);
+  if (!rc && reuse && !kept) motion_put(p, e, m, act, e->npass);
+  for (int k = 0; k < SIM_MAX_SURF; k++) {
+    if (!rc && p->opts.keep_motion && k < e->npass) {
+      r->setpoint[k] = set[k];
+      r->actual[k] = act[k];
+      continue;
+    }
+    sim_traj_free(&set[k]);
+    sim_traj_free(&act[k]);
+  }
+  if (!rc) r->npass = e->npass;
+  return rc;
 }
 
 /* cut_passes with one servo map cache for the passes of this run (a
  * prepared object may run in several threads at once: the cache is the
  * call's own). */
-static int cut_servo(const sim_prepared *p, const sim_machine *m, const plan *e, sim_result *r, dyn_err *err) {
+static int cut_servo(sim_prepared *p, const sim_machine *m, const plan *e, int own, sim_result *r, dyn_err *err) {
   sim_servo_opts so;
   sim_servo_opts_init(&so);
   int rc = p->opts.ideal ? DYN_OK : sim_servo_cache_create(&so.cache, err);
-  if (!rc) rc = cut_passes(p, m, e, &so, r, err);
+  if (!rc) rc = cut_passes(p, m, e, own, &so, r, err);
   sim_servo_cache_free(&so.cache);
   return rc;
 }
@@ -573,7 +657,7 @@ int sim_run_prepared(sim_prepared *p, const sim_machine *m, sim_result *r, dyn_e
     r->cut_time = e->cut_time;
     if (fields_diff(&p->fields[FL_RECUT], &e->key, m)) rc = cut_geom(p, m, e, r, err);
     else memcpy(r->geom, e->geom, (size_t)r->piece.npts * sizeof *r->geom);
-    if (!rc) rc = cut_servo(p, m, e, r, err);
+    if (!rc) rc = cut_servo(p, m, e, own, r, err);
   }
   plan_release(e, own);
   if (rc) return rc;

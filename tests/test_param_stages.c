@@ -18,7 +18,9 @@
  * more than SIM_PREPARED_MAX_PLANS plans (so one computed and dropped too);
  * a small circle (whose plan also depends on kv of X, Y, Z: PLAN_CIRCLE) for
  * every (parameter, axis); and
- * the S piece and cone with opts.post_kin for the kinematics. */
+ * the S piece and cone with opts.post_kin for the kinematics. The S-piece
+ * sweeps run with opts.reuse_motion: a servo-stage field missing from the
+ * kept motion's key gives a stale motion there. */
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -138,6 +140,7 @@ static int same_bits(const sim_result *a, const sim_result *b) {
 
 typedef struct sweep_count {
   int refused, run, changed, sims;
+  long motion_hits;    /* runs that took a kept motion (opts.reuse_motion) */
   unsigned stages_run; /* union of the tags of the parameters run */
 } sweep_count;
 
@@ -190,6 +193,7 @@ static sweep_count sweep(const char *label, const sim_machine *nom, const sim_ru
     }
   }
   sim_result_free(&r0);
+  c.motion_hits = sim_prepared_motion_hits(p);
   sim_prepared_free(&p);
   printf("%-22s %3d refused, %3d run (%3d changed the result), %.1f s\n", label, c.refused, c.run, c.changed,
          now() - t0);
@@ -219,6 +223,7 @@ static void test_s_piece(void **state) {
   sim_machine nom = default_machine();
   sim_run_opts o;
   sim_run_opts_init(&o);
+  o.reuse_motion = 1; /* a servo-stage field missing from the kept motion's key shows as a stale motion */
   sweep_count c = sweep("S piece", &nom, &o, sel_once);
   /* at least one S-piece run per stage that is not refused (and that some parameter has) */
   unsigned want = SIM_STAGE_PLAN | SIM_STAGE_PLAN_CIRCLE | SIM_STAGE_SERVO | SIM_STAGE_RECORD, have = 0;
@@ -264,8 +269,10 @@ static void test_post_kin(void **state) {
   sim_run_opts o;
   sim_run_opts_init(&o);
   o.post_kin = &post;
+  o.reuse_motion = 1; /* the identification's nuisance columns: the kept motion, cut through other kinematics */
   sweep_count c = sweep("S piece, post_kin", &nom, &o, sel_kin);
   assert_int_equal(c.refused, 0);
+  assert_int_equal(c.motion_hits, c.run); /* every kinematic change cut the nominal's kept motion */
   assert_true(c.changed > 0);
   o.piece = SIM_PIECE_CONE;
   nom.cone.bottom_diameter = 40e-3;

@@ -51,6 +51,14 @@ typedef struct sim_run_opts {
    * planned instead; copied by sim_prepared_create and sim_run. */
   const sim_blocks *program;
   int program_npass;
+  /* 1: a prepared object keeps the actual motion (the servo's output) of
+   * its last SIM_PREPARED_MAX_MOTIONS runs and reuses it for a run machine
+   * whose plan and servo-stage fields are the same, so that a run that
+   * changes only what the cut reads (with post_kin: the actual machine's
+   * kinematics) skips the servo. Same bits as without. For callers that run
+   * such machines, the identification's nuisance columns; 0 (default): each
+   * run simulates the servo. Ignored with ideal or keep_motion. */
+  int reuse_motion;
 } sim_run_opts;
 
 /* Defaults: S piece, servo model on, no motion kept, no noise, seed 1, default plan,
@@ -122,8 +130,11 @@ void sim_result_free(sim_result *r);
  *     kinematics (not cached). Up to SIM_PREPARED_MAX_PLANS distinct plans
  *     are kept; further ones are computed for the run and dropped. A failed
  *     plan is kept too (same error again).
- *   never reused: the servo simulation and the contour error of the actual
- *     motion (and the noise, from opts->seed).
+ *   the actual motion (opts->reuse_motion only): the above plus every
+ *     parameter tagged SIM_STAGE_SERVO; the last SIM_PREPARED_MAX_MOTIONS
+ *     are kept (the least recently used one is replaced).
+ *   never reused: the contour error of the actual motion (and the noise,
+ *     from opts->seed); without reuse_motion the servo simulation.
  *
  * Threads: sim_run_prepared may be called from several threads at once on
  * the same object. The piece and tool path are read-only; a missing plan is
@@ -131,6 +142,7 @@ void sim_result_free(sim_result *r);
  * same plan wait (OpenMP locks); plans are deterministic, so results do not
  * depend on the order. */
 #define SIM_PREPARED_MAX_PLANS 16
+#define SIM_PREPARED_MAX_MOTIONS 2
 
 typedef struct sim_prepared sim_prepared;
 
@@ -151,6 +163,9 @@ int sim_prepared_plan(sim_prepared *p, const sim_machine *m, dyn_err *err);
  * argument or a machine whose geometry differs from the prepared one (the
  * message names what differs), or the errors of sim_run. */
 int sim_run_prepared(sim_prepared *p, const sim_machine *m, sim_result *r, dyn_err *err);
+
+/* Runs that took a kept actual motion instead of the servo (reuse_motion). */
+long sim_prepared_motion_hits(const sim_prepared *p);
 
 /* The prepared piece (read-only; owned by p). */
 const sim_piece *sim_prepared_piece(const sim_prepared *p);
