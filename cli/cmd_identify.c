@@ -12,7 +12,7 @@ static const char usage[] =
     "usage: dynacc identify [CASE] MEASURED.csv [--set AXIS.PARAM=VALUE]... [--solver ceres|ipopt]\n"
     "                       [--params X.kv,A.backlash,...] [--json] [--noise-um S] [--zones]\n"
     "                       [--allow-missing] [--no-nuisance] [--no-ce-start] [--no-cache] [--threads N]\n"
-    "                       [--max-iterations N]\n"
+    "                       [--max-iterations N] [--no-screen] [--time-limit S]\n"
     "\n"
     "Identifies the servo parameters of the machine CASE (default: the embedded default case)\n"
     "from a measured S piece: Kv, velocity loop (Kvp/Ti), acceleration and jerk limits and\n"
@@ -28,7 +28,11 @@ static const char usage[] =
     "  --no-ce-start     start from the nominal machine only (no CE ranking start)\n"
     "  --no-cache        recompute the sensitivity tables of the CE start\n"
     "  --threads N       threads of the finite-difference Jacobian (default: all)\n"
-    "  --max-iterations N  solver iterations (default 50); at the limit: exit 8, not converged\n";
+    "  --max-iterations N  solver iterations (default 50); at the limit: exit 8, not converged\n"
+    "  --no-screen       iterate on every unknown (default: hold those the piece tells almost\n"
+    "                    nothing about at their nominal values, listed as held)\n"
+    "  --time-limit S    stop the identification after S seconds at the best point found:\n"
+    "                    exit 8, not converged (default: no limit)\n";
 
 /* ---- output ------------------------------------------------------------------ */
 
@@ -38,15 +42,20 @@ static void print_report(const sim_machine *m, const ident_set *s, const ident_r
   printf("converged    %s, %d iterations, %ld simulations, %.1f s (start kept: %s of %d)\n",
          r->converged ? "yes" : "no", r->iterations, r->evals, r->wall_time_s, r->start_kept ? "CE" : "nominal",
          r->nstarts);
-  printf("residual     RMS %.3f um; sigma %.3f um (%s)\n\n", r->rms_um, r->sigma * 1e6,
+  printf("residual     RMS %.3f um; sigma %.3f um (%s)\n", r->rms_um, r->sigma * 1e6,
          r->sigma_estimated ? "estimated" : "given");
+  if (r->nheld)
+    printf("screening    %d of %d unknowns held at their nominal values: the piece tells almost nothing\n"
+           "             about them (reasons in --json; --no-screen iterates on all)\n",
+           r->nheld, s->n);
+  printf("\n");
   printf("%-28s %12s %12s %11s  %-12s %s\n", "unknown", "nominal", "value", "std", "unit", "identifiable");
   for (int j = 0; j < s->n; j++) {
     char label[64];
     ident_unknown_label(&s->u[j], label, sizeof label);
     const ident_estimate *e = &r->est[j];
     char ident[64];
-    cli_identifiable_text(e, ident, sizeof ident);
+    cli_identifiable_text(s, e, ident, sizeof ident);
     printf("%-28s %12.6g %12.6g %11.3g  %-12s %s\n", label, s->u[j].nominal, e->value, e->std, s->u[j].unit, ident);
   }
 }
@@ -66,10 +75,22 @@ static void print_json(const sim_machine *m, const char *meas, const ident_set *
   cJSON_AddBoolToObject(o, "sigma_estimated", r->sigma_estimated);
   cJSON_AddNumberToObject(o, "iterations", r->iterations);
   cJSON_AddNumberToObject(o, "simulations", (double)r->evals);
+  cJSON_AddItemToObject(o, "run", cli_run_json(r));
   cJSON_AddItemToObject(o, "parameters", ps = cJSON_CreateArray());
   cJSON_AddItemToObject(o, "nuisance", ns = cJSON_CreateArray());
   for (int j = 0; j < s->n; j++)
     cJSON_AddItemToArray(s->u[j].kind == IDENT_U_SERVO ? ps : ns, cli_unknown_json(&s->u[j], &r->est[j], 1));
+  cJSON *held = cJSON_AddArrayToObject(o, "held");
+  for (int j = 0; j < s->n; j++) {
+    if (!r->est[j].held.reason) continue;
+    cJSON *h = cJSON_CreateObject();
+    char why[320];
+    cli_held_reason(s, &r->est[j], why, sizeof why);
+    cJSON_AddStringToObject(h, "axis", s->u[j].kind == IDENT_U_SERVO ? sim_axis_names[s->u[j].axis] : "kinematics");
+    cJSON_AddStringToObject(h, "name", s->u[j].name);
+    cJSON_AddStringToObject(h, "reason", why);
+    cJSON_AddItemToArray(held, h);
+  }
   cJSON_AddItemToObject(o, "correlation", cr = cJSON_CreateArray());
   for (int i = 0; i < s->n; i++) cJSON_AddItemToArray(cr, cJSON_CreateDoubleArray(r->corr + (size_t)i * s->n, s->n));
   char *txt = cJSON_Print(o);

@@ -17,7 +17,7 @@ static const char usage[] =
     "                     [--solver ceres|ipopt] [--md FILE] [--axis-map AX1=X,...] [--param-set N]\n"
     "                     [--noise-um S] [--zones] [--allow-missing] [--no-nuisance] [--no-ce-start]\n"
     "                     [--no-cache] [--threads N]\n"
-    "                     [--max-iterations N]\n"
+    "                     [--max-iterations N] [--no-screen] [--time-limit S]\n"
     "\n"
     "Evaluates, identifies and tunes the machine CASE (default: the embedded default case) from a\n"
     "measured S piece as `dynacc evaluate`, `identify` and `tune` do, and writes one self-contained\n"
@@ -38,7 +38,11 @@ static const char usage[] =
     "  --no-ce-start     start the identification from the nominal machine only\n"
     "  --no-cache        recompute the sensitivity tables\n"
     "  --threads N       threads of the finite-difference Jacobian (default: all)\n"
-    "  --max-iterations N  solver iterations (default 50); at the limit: exit 8, not converged\n";
+    "  --max-iterations N  solver iterations (default 50); at the limit: exit 8, not converged\n"
+    "  --no-screen       iterate on every unknown (default: hold those the piece tells almost\n"
+    "                    nothing about at their nominal values)\n"
+    "  --time-limit S    stop the identification after S seconds at the best point found:\n"
+    "                    exit 8, not converged (default: no limit)\n";
 
 /* The last component of path (the picture's title must fit its width; the page names the full path). */
 static const char *base_name(const char *path) {

@@ -14,7 +14,7 @@ static const char usage[] =
     "                   [--axis-map AX1=X,AX2=Y,...] [--param-set N] [--params X.kv,...] [--json]\n"
     "                   [--noise-um S] [--no-nuisance] [--solver ceres|ipopt] [--zones] [--allow-missing]\n"
     "                   [--no-ce-start] [--no-cache] [--threads N]\n"
-    "                   [--max-iterations N]\n"
+    "                   [--max-iterations N] [--no-screen] [--time-limit S]\n"
     "\n"
     "Identifies the machine CASE (the design; default: the embedded default case) from a measured\n"
     "S piece as `dynacc identify` does, then proposes controller changes that restore the design:\n"
@@ -36,7 +36,11 @@ static const char usage[] =
     "  --no-ce-start     start from the nominal machine only\n"
     "  --no-cache        recompute the sensitivity tables of the CE start\n"
     "  --threads N       threads of the finite-difference Jacobian (default: all)\n"
-    "  --max-iterations N  solver iterations (default 50); at the limit: exit 8, not converged\n";
+    "  --max-iterations N  solver iterations (default 50); at the limit: exit 8, not converged\n"
+    "  --no-screen       iterate on every unknown (default: hold those the piece tells almost\n"
+    "                    nothing about at their nominal values)\n"
+    "  --time-limit S    stop the identification after S seconds at the best point found:\n"
+    "                    exit 8, not converged (default: no limit)\n";
 
 /* ---- output ------------------------------------------------------------------ */
 
@@ -148,6 +152,7 @@ static void print_json(const sim_machine *m, const cli_pipe_args *c, const ident
   cJSON_AddBoolToObject(id, "converged", r->converged);
   cJSON_AddNumberToObject(id, "rms_um", r->rms_um);
   cJSON_AddNumberToObject(id, "sigma_um", r->sigma * 1e6);
+  cJSON_AddItemToObject(id, "run", cli_run_json(r));
   cJSON_AddItemToObject(id, "parameters", a = cJSON_CreateArray());
   for (int j = 0; j < s->nservo; j++) cJSON_AddItemToArray(a, cli_unknown_json(&s->u[j], &r->est[j], 0));
   cJSON_AddItemToObject(o, "changes", a = cJSON_CreateArray());

@@ -1,5 +1,6 @@
 /* The measured-piece pipeline of evaluate, identify, tune and report. */
 #include "pipeline.h"
+#include "progress.h"
 
 #include "dynacc/io/meas.h"
 
@@ -15,7 +16,7 @@
 /* ---- options ------------------------------------------------------------------ */
 
 enum { O_SET = 256, O_JSON, O_NOISE, O_MISSING, O_NOCACHE, O_SOLVER, O_PARAMS, O_ZONES, O_NONUIS, O_NOCE,
-       O_THREADS, O_MAXIT, O_MD, O_LISTING, O_AXMAP, O_PSET, O_OUT, O_HELP };
+       O_THREADS, O_MAXIT, O_NOSCREEN, O_TLIMIT, O_MD, O_LISTING, O_AXMAP, O_PSET, O_OUT, O_HELP };
 
 typedef struct pipe_option {
   struct option o;
@@ -35,6 +36,8 @@ static const pipe_option options[] = {
     {{"no-cache", 0, 0, O_NOCACHE}, CLI_PIPE_EVAL},
     {{"threads", 1, 0, O_THREADS}, CLI_PIPE_IDENT},
     {{"max-iterations", 1, 0, O_MAXIT}, CLI_PIPE_IDENT},
+    {{"no-screen", 0, 0, O_NOSCREEN}, CLI_PIPE_IDENT},
+    {{"time-limit", 1, 0, O_TLIMIT}, CLI_PIPE_IDENT},
     {{"md", 1, 0, O_MD}, CLI_PIPE_TUNE},
     {{"listing", 1, 0, O_LISTING}, CLI_PIPE_LISTING},
     {{"axis-map", 1, 0, O_AXMAP}, CLI_PIPE_TUNE},
@@ -66,6 +69,8 @@ static int parse_option(const char *cmd, int o, cli_pipe_args *a) {
     case O_NOCACHE: a->no_cache = 1; return 0;
     case O_THREADS: return cli_parse_count(cmd, "--threads", optarg, 1, 256, &a->threads);
     case O_MAXIT: return cli_parse_count(cmd, "--max-iterations", optarg, 1, 10000, &a->max_iterations);
+    case O_NOSCREEN: a->no_screen = 1; return 0;
+    case O_TLIMIT: return cli_parse_double(cmd, "--time-limit", optarg, 0.1, 1e6, &a->time_limit_s);
     case O_MD: a->md_path = optarg; return 0;
     case O_LISTING: a->listing = optarg; return 0;
     case O_AXMAP: a->axis_map = optarg; return 0;
@@ -176,11 +181,6 @@ static int ce_start(const cli_pipe_args *a, const sim_machine *m, const ident_se
   return rc;
 }
 
-static void progress(void *ctx, const char *stage, int evals) {
-  fprintf(stderr, "\r%s: %d simulations (%s)   ", (const char *)ctx, evals, stage);
-  fflush(stderr);
-}
-
 /* --zones fits zone means, so every zone needs a measured point. The model
  * checks this too (its message names its option field); said here, the
  * message names --zones. Prints and returns the exit code, 0 when fine. */
@@ -208,10 +208,10 @@ int cli_pipe_identify(const cli_pipe_args *a, const char *label, const sim_machi
   ident_model_opts_init(&mo);
   mo.zones = a->zones;
   mo.threads = a->threads;
-  if (isatty(fileno(stderr))) {
-    mo.progress = progress;
-    mo.progress_ctx = (void *)label;
-  }
+  cli_progress pr;
+  cli_progress_init(&pr, label);
+  int tty = isatty(fileno(stderr));
+  if (tty) mo.progress = cli_progress_evals, mo.progress_ctx = &pr;
   if (a->zones && (rc = zones_measured(pc, ms))) return rc;
   ident_model *mod = NULL;
   if (ident_model_create(m, s, pc, ms, &mo, &mod, &err)) return cli_fail(&err);
@@ -221,8 +221,11 @@ int cli_pipe_identify(const cli_pipe_args *a, const char *label, const sim_machi
   o.noise = a->noise_um * 1e-6;
   o.start = found ? p0 : NULL;
   if (a->max_iterations) o.max_iterations = a->max_iterations;
+  o.no_screen = a->no_screen;
+  o.time_limit_s = a->time_limit_s;
+  if (tty) o.on_iteration = cli_progress_iteration, o.on_iteration_user = &pr;
   rc = ident_solve(mod, &o, r, &err);
-  if (mo.progress) fprintf(stderr, "\n");
+  cli_progress_end(&pr);
   ident_model_free(&mod);
   return rc ? cli_fail(&err) : 0;
 }
@@ -276,9 +279,41 @@ void cli_cause_text(int row, double alpha, const eval_input *c, char *buf, size_
            cli_cause_label[row % SIM_SENS_NMODES], alpha, step, unit, v, unit);
 }
 
-void cli_identifiable_text(const ident_estimate *e, char *buf, size_t n) {
+void cli_held_reason(const ident_set *s, const ident_estimate *e, char *buf, size_t n) {
+  const ident_hold *h = &e->held;
+  char partner[64] = "";
+  if (h->partner >= 0) ident_unknown_label(&s->u[h->partner], partner, sizeof partner);
+  if (h->reason == IDENT_HELD_NO_EFFECT)
+    snprintf(buf, n, "no effect: even with every other unknown known, the piece would leave its std at %.2f of its prior",
+             h->best_ratio);
+  else if (h->reason == IDENT_HELD_COLLINEAR)
+    snprintf(buf, n, "collinear with %s (correlation %+.2f at the start): the piece would leave its std at %.2f of its prior",
+             partner, h->corr, h->std_ratio);
+  else snprintf(buf, n, "%s", "");
+}
+
+void cli_identifiable_text(const ident_set *s, const ident_estimate *e, char *buf, size_t n) {
+  if (e->held.reason) {
+    char partner[64] = "";
+    if (e->held.partner >= 0) ident_unknown_label(&s->u[e->held.partner], partner, sizeof partner);
+    if (e->held.reason == IDENT_HELD_NO_EFFECT) snprintf(buf, n, "no (held: no effect)");
+    else snprintf(buf, n, "no (held: collinear with %s)", partner);
+    return;
+  }
   snprintf(buf, n, "%s%s", e->identifiable ? "yes" : e->undetermined ? "no (undetermined)" : "no (prior)",
            e->at_bound ? (e->at_bound < 0 ? ", at lower bound" : ", at upper bound") : "");
+}
+
+cJSON *cli_run_json(const ident_result *r) {
+  cJSON *o = cJSON_CreateObject();
+  cJSON_AddNumberToObject(o, "wall_time_s", r->wall_time_s);
+  cJSON_AddNumberToObject(o, "simulations", (double)r->evals);
+  cJSON_AddNumberToObject(o, "s_per_simulation", r->evals ? r->wall_time_s / (double)r->evals : 0);
+  cJSON_AddNumberToObject(o, "iterations", r->iterations);
+  cJSON_AddNumberToObject(o, "unknowns", r->n);
+  cJSON_AddNumberToObject(o, "held", r->nheld);
+  cJSON_AddBoolToObject(o, "time_limited", r->time_limited);
+  return o;
 }
 
 cJSON *cli_unknown_json(const ident_unknown *u, const ident_estimate *e, int full) {
@@ -291,6 +326,7 @@ cJSON *cli_unknown_json(const ident_unknown *u, const ident_estimate *e, int ful
   cJSON_AddStringToObject(o, "unit", u->unit);
   cJSON_AddBoolToObject(o, "identifiable", e->identifiable);
   if (full) {
+    cJSON_AddBoolToObject(o, "held", e->held.reason != IDENT_HELD_NO);
     cJSON_AddBoolToObject(o, "undetermined", e->undetermined);
     cJSON_AddNumberToObject(o, "at_bound", e->at_bound);
   }

@@ -19,7 +19,8 @@
 enum {
   CLI_PIPE_EVAL = 1u << 0,    /* --set --noise-um --allow-missing --no-cache (and --help) */
   CLI_PIPE_JSON = 1u << 1,    /* --json */
-  CLI_PIPE_IDENT = 1u << 2,   /* --solver --params --zones --no-nuisance --no-ce-start --threads --max-iterations */
+  CLI_PIPE_IDENT = 1u << 2,   /* --solver --params --zones --no-nuisance --no-ce-start --threads --max-iterations
+                                 --no-screen --time-limit */
   CLI_PIPE_TUNE = 1u << 3,    /* --md --axis-map --param-set */
   CLI_PIPE_LISTING = 1u << 4, /* --listing FILE */
   CLI_PIPE_OUT = 1u << 5,     /* --out DIR */
@@ -33,8 +34,9 @@ typedef struct cli_pipe_args {
   double noise_um;            /* 0 = estimated */
   int threads;                /* 0 = default */
   int max_iterations;         /* --max-iterations; 0 = the library's default (50) */
+  double time_limit_s;        /* --time-limit S; 0 = none */
   int param_set;
-  int solver, json, zones, allow_missing, no_nuisance, no_ce, no_cache;
+  int solver, json, zones, allow_missing, no_nuisance, no_ce, no_cache, no_screen;
 } cli_pipe_args;
 
 /* Parses `cmd [CASE] MEASURED.csv [options]` with the options of groups
@@ -100,12 +102,17 @@ void cli_cause_text(int row, double alpha, const eval_input *c, char *buf, size_
 
 /* The identifiable column of `identify`: "yes", "no (undetermined)", "no
  * (prior)", with ", at lower bound" / ", at upper bound". */
-void cli_identifiable_text(const ident_estimate *e, char *buf, size_t n);
+void cli_identifiable_text(const ident_set *s, const ident_estimate *e, char *buf, size_t n);
+/* Why the screening held e (a sentence; "" when it was not held). */
+void cli_held_reason(const ident_set *s, const ident_estimate *e, char *buf, size_t n);
 
 /* One unknown as JSON, the keys of `identify --json`: axis ("kinematics"
  * for nuisance), name, nominal, value, std, unit, identifiable, and with
  * full also undetermined, at_bound (`tune --json` leaves those out). */
 struct cJSON;
+/* The one-line run summary of --json: {"wall_time_s", "simulations",
+ * "s_per_simulation", "iterations", "unknowns", "held", "time_limited"}. */
+struct cJSON *cli_run_json(const ident_result *r);
 struct cJSON *cli_unknown_json(const ident_unknown *u, const ident_estimate *e, int full);
 
 #endif

@@ -229,7 +229,7 @@ static void unknown_rows(FILE *o, const report_inputs *d, int from, int to) {
     const ident_unknown *u = &d->s->u[j];
     const ident_estimate *e = &d->id->est[j];
     ident_unknown_label(u, label, sizeof label);
-    cli_identifiable_text(e, ident, sizeof ident);
+    cli_identifiable_text(d->s, e, ident, sizeof ident);
     fputs("<tr>", o);
     td_text(o, label);
     td_num(o, "%.6g", u->nominal);

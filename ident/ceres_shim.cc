@@ -170,6 +170,11 @@ int check_options(const ident_lsq_opts *o, dyn_err *err) {
   if (!(o->fd_rel_step > 0 && o->fd_rel_step <= 0.1))
     return dyn_err_set(err, DYN_EINVAL, "ident_lsq: fd_rel_step %g is out of range (allowed (0, 0.1])",
                        o->fd_rel_step);
+  if (!(o->cost_change_stop >= 0 && std::isfinite(o->cost_change_stop)))
+    return dyn_err_set(err, DYN_EINVAL, "ident_lsq: cost_change_stop %g must be finite and >= 0 (0: off)",
+                       o->cost_change_stop);
+  if (!(o->max_time_s >= 0 && std::isfinite(o->max_time_s)))
+    return dyn_err_set(err, DYN_EINVAL, "ident_lsq: max_time_s %g must be finite and >= 0 (0: no limit)", o->max_time_s);
   if (!(o->bound_tol >= 0 && o->bound_tol < 1))
     return dyn_err_set(err, DYN_EINVAL, "ident_lsq: bound_tol %g is out of range (allowed [0, 1))", o->bound_tol);
   return DYN_OK;
@@ -190,11 +195,63 @@ struct solve_result {
   std::string message;
   int iterations = 0;
   double initial_cost = 0, final_cost = 0;
+  bool handed_over = false; // stopped early: the same bounds active twice, for the bound re-solve
+};
+
+// The caller's per-iteration callback, the cost-change stop and the early
+// hand-over to the bound re-solve.
+class iteration_hook : public ceres::IterationCallback {
+ public:
+  iteration_hook(const ident_lsq *p, const ident_lsq_opts *o, const double *x, const std::vector<int> &held,
+                 bool hand_over)
+      : p_(p), o_(o), x_(x), held_(held), hand_over_(hand_over) {}
+  ceres::CallbackReturnType operator()(const ceres::IterationSummary &s) override {
+    if (o_->on_iteration) o_->on_iteration(o_->on_iteration_user, s.iteration, s.cost, s.cumulative_time_in_seconds);
+    if (o_->cost_change_stop > 0 && s.iteration > 0 && s.step_is_successful && s.cost_change < o_->cost_change_stop)
+      return ceres::SOLVER_TERMINATE_SUCCESSFULLY;
+    if (hand_over_ && s.step_is_successful) {
+      std::vector<int> now = on_bound();
+      bool again = !now.empty() && now == last_;
+      last_ = now;
+      if (again) {
+        handed_over = true;
+        return ceres::SOLVER_TERMINATE_SUCCESSFULLY;
+      }
+    }
+    return ceres::SOLVER_CONTINUE;
+  }
+  bool handed_over = false;
+
+ private:
+  // The free parameters on a bound at the current x (updated every iteration).
+  std::vector<int> on_bound() const;
+  const ident_lsq *p_;
+  const ident_lsq_opts *o_;
+  const double *x_;
+  const std::vector<int> &held_;
+  bool hand_over_;
+  std::vector<int> last_;
 };
 
 // One Ceres solve of x in place, with the parameters listed in held_idx
 // kept constant (a SubsetManifold, or the whole block when all are held).
-solve_result run_solve(ident_lsq *p, const ident_lsq_opts *o, double *x, const std::vector<int> &held_idx) {
+bool on_lower(double x, double lo, double tol);
+bool on_upper(double x, double hi, double tol);
+
+std::vector<int> iteration_hook::on_bound() const {
+  std::vector<int> b;
+  for (int j = 0; j < p_->n; j++)
+    if (std::find(held_.begin(), held_.end(), j) == held_.end() &&
+        (on_lower(x_[j], p_->lo[j], o_->bound_tol) || on_upper(x_[j], p_->hi[j], o_->bound_tol)))
+      b.push_back(j);
+  return b;
+}
+
+// hand_over: stop when the same free parameters sit on a bound after two
+// successful steps in a row (projected steps against an active bound creep);
+// the caller then re-solves with them held.
+solve_result run_solve(ident_lsq *p, const ident_lsq_opts *o, double *x, const std::vector<int> &held_idx,
+                       double max_time_s, bool hand_over = false) {
   std::unique_ptr<ceres::LossFunction> loss = make_loss(o->loss, o->loss_scale);
   std::unique_ptr<ceres::Manifold> manifold;
   ceres::Problem pb(problem_options());
@@ -212,6 +269,13 @@ solve_result run_solve(ident_lsq *p, const ident_lsq_opts *o, double *x, const s
   so.trust_region_strategy_type =
       o->method == IDENT_LSQ_DOGLEG ? ceres::DOGLEG : ceres::LEVENBERG_MARQUARDT;
   so.linear_solver_type = ceres::DENSE_QR;
+  // With bounds, Ceres follows an infeasible trust-region step by a line
+  // search along the projected step whose every trial evaluates the
+  // Jacobian (n residual vectors by differences): 9 Jacobians at the end of
+  // one identification solve, for cost changes far below its statistics.
+  // 0 turns it off: the projected step is accepted or rejected by the
+  // trust-region ratio like any other (docs/solvers.md, known traps).
+  so.max_num_line_search_step_size_iterations = 0;
   so.max_num_iterations = o->max_iterations;
   so.function_tolerance = o->function_tolerance;
   so.gradient_tolerance = o->gradient_tolerance;
@@ -219,10 +283,18 @@ solve_result run_solve(ident_lsq *p, const ident_lsq_opts *o, double *x, const s
   so.num_threads = o->threads;
   so.logging_type = ceres::SILENT;
   so.minimizer_progress_to_stdout = false;
+  if (max_time_s > 0) so.max_solver_time_in_seconds = max_time_s;
+  iteration_hook hook(p, o, x, held_idx, hand_over);
+  if (o->on_iteration || o->cost_change_stop > 0 || hand_over) so.callbacks.push_back(&hook);
+  so.update_state_every_iteration = hand_over;
   ceres::Solver::Summary sum;
   ceres::Solve(so, &pb, &sum);
   solve_result r;
   r.termination = termination_of(sum.termination_type);
+  // Ceres ends both limits with NO_CONVERGENCE; its message says which ("Maximum solver time reached").
+  if (r.termination == IDENT_LSQ_MAX_ITERATIONS && max_time_s > 0 && sum.message.find("solver time") != std::string::npos)
+    r.termination = IDENT_LSQ_TIME_LIMIT;
+  r.handed_over = hook.handed_over;
   r.status = ceres::TerminationTypeToString(sum.termination_type);
   r.message = sum.message;
   r.iterations = sum.num_successful_steps + sum.num_unsuccessful_steps;
@@ -303,6 +375,10 @@ void reset_counters(point_cache &c) {
   c.have_r = c.have_J = c.failed = false;
 }
 
+double seconds_since(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
 // The solve proper: first solve, then (docs/solvers.md, known traps: an active bound) a second solve with
 // the on-bound parameters held, keeping the better of the two.
 int solve_impl(ident_lsq *p, const ident_lsq_opts *o, double *x, ident_lsq_summary *s, dyn_err *err) {
@@ -328,7 +404,7 @@ int solve_impl(ident_lsq *p, const ident_lsq_opts *o, double *x, ident_lsq_summa
       r1.initial_cost = r1.final_cost = cost;
     }
   } else {
-    r1 = run_solve(p, o, x1.data(), held);
+    r1 = run_solve(p, o, x1.data(), held, o->max_time_s, o->bound_resolve != 0);
   }
   s->initial_cost = r1.initial_cost;
   s->first_solve_cost = r1.final_cost;
@@ -341,10 +417,11 @@ int solve_impl(ident_lsq *p, const ident_lsq_opts *o, double *x, ident_lsq_summa
   for (int j = 0; j < p->n; j++)
     if (p->bound_state[j] != 0) held2.push_back(j);
   std::sort(held2.begin(), held2.end());
-  if (o->bound_resolve && r1.termination != IDENT_LSQ_FAILURE && held2.size() > held.size() &&
-      static_cast<int>(held2.size()) < p->n) {
+  const double left = o->max_time_s > 0 ? o->max_time_s - seconds_since(t0) : 0;
+  if (o->bound_resolve && r1.termination != IDENT_LSQ_FAILURE && r1.termination != IDENT_LSQ_TIME_LIMIT &&
+      held2.size() > held.size() && static_cast<int>(held2.size()) < p->n && (o->max_time_s <= 0 || left > 0)) {
     std::vector<double> x2 = x1;
-    solve_result r2 = run_solve(p, o, x2.data(), held2);
+    solve_result r2 = run_solve(p, o, x2.data(), held2, left);
     s->second_solve_run = 1;
     s->iterations += r2.iterations;
     if (r2.termination != IDENT_LSQ_FAILURE && r2.final_cost < r1.final_cost) {
@@ -352,6 +429,24 @@ int solve_impl(ident_lsq *p, const ident_lsq_opts *o, double *x, ident_lsq_summa
       kept = r2;
       kept.initial_cost = r1.initial_cost;
       xbest = x2;
+      fill_bound_state(p, xbest.data(), o->bound_tol);
+    }
+  }
+  // A first solve handed over early is finished when the re-solve did not
+  // take over; a kept re-solve whose held bounds the gradient would leave is
+  // continued with them free. Either way the better result is kept.
+  const bool kkt_wrong = s->second_solve_kept && count_kkt_wrong(p, xbest.data(), o) > 0;
+  const double left3 = o->max_time_s > 0 ? o->max_time_s - seconds_since(t0) : 0;
+  if (((r1.handed_over && !s->second_solve_kept) || kkt_wrong) && kept.termination != IDENT_LSQ_TIME_LIMIT &&
+      (o->max_time_s <= 0 || left3 > 0)) {
+    std::vector<double> x3 = xbest;
+    solve_result r3 = run_solve(p, o, x3.data(), held, left3);
+    s->iterations += r3.iterations;
+    if (r3.termination != IDENT_LSQ_FAILURE && (r3.final_cost < kept.final_cost || !s->second_solve_kept)) {
+      s->second_solve_kept = 0;
+      kept = r3;
+      kept.initial_cost = r1.initial_cost;
+      xbest = x3;
       fill_bound_state(p, xbest.data(), o->bound_tol);
     }
   }
@@ -368,7 +463,8 @@ int solve_impl(ident_lsq *p, const ident_lsq_opts *o, double *x, ident_lsq_summa
   s->residual_calls = p->cache.residual_calls;
   s->wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   if (kept.termination == IDENT_LSQ_CONVERGENCE) return DYN_OK;
-  return dyn_err_set(err, kept.termination == IDENT_LSQ_MAX_ITERATIONS ? DYN_ENOCONV : DYN_ESOLVER,
+  const bool stopped = kept.termination == IDENT_LSQ_MAX_ITERATIONS || kept.termination == IDENT_LSQ_TIME_LIMIT;
+  return dyn_err_set(err, stopped ? DYN_ENOCONV : DYN_ESOLVER,
                      "ident_lsq_solve: Ceres %s after %d iterations: %s (%s)", s->solver_status, s->iterations,
                      s->message, ident_lsq_hint(kept.termination));
 }
@@ -494,6 +590,10 @@ void ident_lsq_opts_init(ident_lsq_opts *o) {
   o->fd_rel_step = IDENT_LSQ_FD_REL_STEP_DEFAULT;
   o->bound_resolve = 1;
   o->bound_tol = IDENT_LSQ_BOUND_TOL_DEFAULT;
+  o->max_time_s = 0;
+  o->cost_change_stop = 0;
+  o->on_iteration = nullptr;
+  o->on_iteration_user = nullptr;
 }
 
 void ident_lsq_cov_opts_init(ident_lsq_cov_opts *o) {
@@ -513,6 +613,7 @@ const char *ident_lsq_hint(int t) {
       return "the residuals could not be evaluated at the start or the linear algebra failed; check that the "
              "start is inside the model's valid range and the residuals are finite";
     case IDENT_LSQ_NOT_RUN: return "no solve has run";
+    case IDENT_LSQ_TIME_LIMIT: return "the estimate is the best point found when the time limit was reached; allow more time";
     default: return "";
   }
 }
@@ -523,6 +624,7 @@ const char *ident_lsq_termination_name(int t) {
     case IDENT_LSQ_MAX_ITERATIONS: return "iteration limit reached";
     case IDENT_LSQ_FAILURE: return "failure";
     case IDENT_LSQ_NOT_RUN: return "not run";
+    case IDENT_LSQ_TIME_LIMIT: return "time limit reached";
     default: return "unknown termination";
   }
 }

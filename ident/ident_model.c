@@ -29,6 +29,7 @@ int ident_sim_ctx_create(const sim_machine *ctl, ident_sim_ctx **out, dyn_err *e
   sim_run_opts ro;
   sim_run_opts_init(&ro);
   ro.post_kin = &ctl->kin;
+  ro.reuse_motion = 1; /* a nuisance column changes only the kinematics: the base point's motion serves */
   if (sim_prepared_create(ctl, &ro, &c->prep, err)) {
     ident_sim_ctx_free(&c);
     return dyn_err_prefix(err, "identify: tool path of the nominal machine");
@@ -80,12 +81,12 @@ struct ident_model {
   ident_progress_fn progress;
   void *progress_ctx;
   double *devs;        /* (n + 1) x npts simulated deviations, one row per Jacobian column */
-  double *rcol;        /* (n + 1) x m residuals of the columns */
+  double *rcol;        /* (n + 1) x m misfits of the columns (not whitened) */
   dyn_err *col_err;    /* n + 1 */
   int *col_rc;
-  double *rx, *rr;     /* cache of the last residual: x (n), r (m) */
+  double *rx, *rr;     /* cache of the last residual: x (n), its misfits before whitening (m) */
   int r_valid;
-  double *jx, *jJ;     /* cache of the last data Jacobian: x (n), J (m x n) */
+  double *jx, *jJ;     /* cache of the last data Jacobian: x (n), the misfits' derivatives (m x n) */
   int j_valid;
   long evals;
   dyn_err last;
@@ -202,25 +203,34 @@ void ident_model_free(ident_model **pm) {
 int ident_model_n(const ident_model *mod) { return mod->n; }
 const ident_set *ident_model_set(const ident_model *mod) { return &mod->set; }
 int ident_model_m(const ident_model *mod) { return mod->m; }
-void ident_model_set_sigma(ident_model *mod, double sigma) {
-  mod->sigma = sigma;
-  mod->r_valid = mod->j_valid = 0;
-}
+/* The caches hold misfits and their derivatives before whitening: they stay
+ * valid for another sigma. */
+void ident_model_set_sigma(ident_model *mod, double sigma) { mod->sigma = sigma; }
 double ident_model_sigma(const ident_model *mod) { return mod->sigma; }
 long ident_model_evals(const ident_model *mod) { return mod->evals; }
 const dyn_err *ident_model_last_error(const ident_model *mod) { return &mod->last; }
 
-/* Residuals of simulated deviations dev (npts) into r (m). */
-static void dev_to_res(const ident_model *mod, const double *dev, double *r) {
+/* The misfits of simulated deviations dev (npts) into d (m), not whitened:
+ * dev - measured per present point, or zone mean - measured zone mean. */
+static void dev_to_raw(const ident_model *mod, const double *dev, double *d) {
   if (!mod->zones) {
-    for (int k = 0; k < mod->m; k++) r[k] = (dev[mod->idx[k]] - mod->target[k]) / mod->sigma;
+    for (int k = 0; k < mod->m; k++) d[k] = dev[mod->idx[k]] - mod->target[k];
     return;
   }
-  for (int z = 0; z < mod->m; z++) r[z] = 0;
+  for (int z = 0; z < mod->m; z++) d[z] = 0;
   for (int i = 0; i < mod->npts; i++)
-    if (mod->pt_zone[i] >= 0) r[mod->pt_zone[i]] += dev[i];
-  for (int z = 0; z < mod->m; z++)
-    r[z] = (r[z] / mod->zone_n[z] - mod->target[z]) / (mod->sigma / sqrt((double)mod->zone_n[z]));
+    if (mod->pt_zone[i] >= 0) d[mod->pt_zone[i]] += dev[i];
+  for (int z = 0; z < mod->m; z++) d[z] = d[z] / mod->zone_n[z] - mod->target[z];
+}
+
+/* The sigma of residual k: sigma per point, sigma / sqrt(n_z) per zone mean. */
+static double res_sigma(const ident_model *mod, int k) {
+  return mod->zones ? mod->sigma / sqrt((double)mod->zone_n[k]) : mod->sigma;
+}
+
+/* Whitened residuals r (m) of the misfits d. */
+static void whiten(const ident_model *mod, const double *d, double *r) {
+  for (int k = 0; k < mod->m; k++) r[k] = d[k] / res_sigma(mod, k);
 }
 
 /* One simulation at p into dev; thread-safe (own machine copy). */
@@ -238,35 +248,43 @@ static void report(ident_model *mod, const char *stage) {
 int ident_model_residual(void *vm, const double *p, double *r) {
   ident_model *mod = vm;
   if (mod->r_valid && memcmp(p, mod->rx, (size_t)mod->n * sizeof *p) == 0) {
-    memcpy(r, mod->rr, (size_t)mod->m * sizeof *r);
+    whiten(mod, mod->rr, r);
     return 0;
   }
   int rc = simulate(mod, p, mod->devs, &mod->last);
   mod->evals++;
   if (rc) return rc;
-  dev_to_res(mod, mod->devs, r);
+  dev_to_raw(mod, mod->devs, mod->rr);
   memcpy(mod->rx, p, (size_t)mod->n * sizeof *p);
-  memcpy(mod->rr, r, (size_t)mod->m * sizeof *r);
   mod->r_valid = 1;
+  whiten(mod, mod->rr, r);
   report(mod, "residual");
   return 0;
 }
 
 /* Column k of the Jacobian (ident_fd_eval_fn): the simulation at p into the
- * column's own deviation row, its residuals into out. */
+ * column's own deviation row, its misfits (not whitened) into out. */
 static int jac_column(void *ctx, int k, const double *p, double *out, dyn_err *err) {
   const ident_model *mod = ctx;
   double *dev = mod->devs + (size_t)k * mod->npts;
   int rc = simulate(mod, p, dev, err);
-  if (!rc) dev_to_res(mod, dev, out);
+  if (!rc) dev_to_raw(mod, dev, out);
   return rc;
+}
+
+/* The whitened Jacobian J (m x n) of the misfits' derivatives D. */
+static void whiten_jacobian(const ident_model *mod, const double *D, double *J) {
+  for (int k = 0; k < mod->m; k++) {
+    double s = res_sigma(mod, k);
+    for (int j = 0; j < mod->n; j++) J[(size_t)k * mod->n + j] = D[(size_t)k * mod->n + j] / s;
+  }
 }
 
 int ident_model_jacobian(void *vm, const double *p, double *J) {
   ident_model *mod = vm;
   int n = mod->n, m = mod->m;
   if (mod->j_valid && memcmp(p, mod->jx, (size_t)n * sizeof *p) == 0) {
-    memcpy(J, mod->jJ, (size_t)m * n * sizeof *J);
+    whiten_jacobian(mod, mod->jJ, J);
     return 0;
   }
   int need_base = !(mod->r_valid && memcmp(p, mod->rx, (size_t)n * sizeof *p) == 0);
@@ -286,10 +304,10 @@ int ident_model_jacobian(void *vm, const double *p, double *J) {
     memcpy(mod->rr, mod->rcol + (size_t)n * m, (size_t)m * sizeof *mod->rr);
     mod->r_valid = 1;
   }
-  ident_fd_difference(&mod->set, p, m, mod->rcol, mod->rr, J);
+  ident_fd_difference(&mod->set, p, m, mod->rcol, mod->rr, mod->jJ);
   memcpy(mod->jx, p, (size_t)n * sizeof *p);
-  memcpy(mod->jJ, J, (size_t)m * n * sizeof *J);
   mod->j_valid = 1;
+  whiten_jacobian(mod, mod->jJ, J);
   report(mod, "jacobian");
   return 0;
 }
@@ -382,4 +400,36 @@ int ident_model_jacobian_prior(void *vm, const double *p, double *J) {
   memset(Jp, 0, (size_t)n * n * sizeof *Jp);
   for (int j = 0; j < n; j++) Jp[(size_t)j * n + j] = 1 / mod->set.u[j].prior;
   return 0;
+}
+
+/* ---- restriction to the screened unknowns ---------------------------------- */
+
+/* 1 when every held entry of the point x (n) is 0, then x compacted. */
+static int compact_point(double *x, int n, const unsigned char *keep) {
+  for (int j = 0; j < n; j++)
+    if (!keep[j] && x[j] != 0) return 0;
+  for (int j = 0, k = 0; j < n; j++)
+    if (keep[j]) x[k++] = x[j];
+  return 1;
+}
+
+int ident_model_restrict(ident_model *mod, const unsigned char *keep, dyn_err *err) {
+  int n = mod->n, k = 0;
+  for (int j = 0; j < n; j++) k += keep[j] != 0;
+  if (!k) return dyn_err_set(err, DYN_EINVAL, "identify: every unknown would be held");
+  if (mod->r_valid) mod->r_valid = compact_point(mod->rx, n, keep);
+  if (mod->j_valid && (mod->j_valid = compact_point(mod->jx, n, keep)))
+    for (int i = 0; i < mod->m; i++)
+      for (int j = 0, c = 0; j < n; j++)
+        if (keep[j]) mod->jJ[(size_t)i * k + c++] = mod->jJ[(size_t)i * n + j];
+  ident_set s = {0};
+  for (int j = 0; j < n; j++) {
+    if (!keep[j]) continue;
+    mod->common_in[s.n] = mod->common_in[j];
+    s.u[s.n++] = mod->set.u[j];
+    s.nservo += mod->set.u[j].kind == IDENT_U_SERVO;
+  }
+  mod->set = s;
+  mod->n = k;
+  return DYN_OK;
 }

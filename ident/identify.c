@@ -70,6 +70,32 @@ int ident_ce_start(const ident_set *s, const sim_piece *pc, const sim_sens_table
 
 /* ---- one solve ----------------------------------------------------------- */
 
+/* A solve's place in the identification, for progress and the time limit. */
+typedef struct solve_ctx {
+  ident_model *mod;
+  const ident_opts *o;
+  const char *phase;
+  double t0;          /* when ident_solve began */
+  int solves_left;
+  int skipped;        /* a start or the sigma re-solve was left out at the time limit */
+} solve_ctx;
+
+/* Seconds the next solve may take: 0 = no limit, < 0 = none left. */
+static double time_left(const solve_ctx *c) {
+  if (!(c->o->time_limit_s > 0)) return 0;
+  double left = c->o->time_limit_s - (now_s() - c->t0);
+  return left > 0 ? left : -1;
+}
+
+static void on_iteration(void *user, int iteration, double cost, double elapsed_s) {
+  (void)elapsed_s;
+  const solve_ctx *c = user;
+  ident_progress_info p = {.phase = c->phase, .iteration = iteration, .max_iterations = c->o->max_iterations,
+                           .cost = cost, .elapsed_s = now_s() - c->t0, .time_limit_s = c->o->time_limit_s,
+                           .simulations = ident_model_evals(c->mod), .solves_left = c->solves_left};
+  c->o->on_iteration(c->o->on_iteration_user, &p);
+}
+
 typedef struct solve_out {
   int rc;          /* DYN_OK converged, DYN_ENOCONV / DYN_ESOLVER not (x usable: best point or start),
                       other: failure */
@@ -86,7 +112,7 @@ static void bounds(const ident_set *s, double *lo, double *hi) {
 }
 
 static void solve_ceres(ident_model *mod, const ident_set *s, const ident_opts *o, double *x, solve_out *so,
-                        dyn_err *err) {
+                        solve_ctx *c, dyn_err *err) {
   int n = s->n, m = ident_model_m(mod);
   double lo[IDENT_MAX_UNKNOWNS], hi[IDENT_MAX_UNKNOWNS];
   bounds(s, lo, hi);
@@ -99,6 +125,9 @@ static void solve_ceres(ident_model *mod, const ident_set *s, const ident_opts *
   lo_opts.function_tolerance = 1e-10;
   lo_opts.gradient_tolerance = 1e-8;
   lo_opts.parameter_tolerance = 1e-7;
+  lo_opts.cost_change_stop = IDENT_COST_CHANGE_STOP;
+  lo_opts.max_time_s = fmax(0, time_left(c));
+  if (o->on_iteration) lo_opts.on_iteration = on_iteration, lo_opts.on_iteration_user = c;
   ident_lsq_summary sum;
   memset(&sum, 0, sizeof sum);
   int mc = m + ident_model_ncoupled(mod);
@@ -117,7 +146,7 @@ static void solve_ceres(ident_model *mod, const ident_set *s, const ident_opts *
 }
 
 static void solve_ipopt(ident_model *mod, const ident_set *s, const ident_opts *o, double *x, solve_out *so,
-                        dyn_err *err) {
+                        solve_ctx *c, dyn_err *err) {
   int n = s->n, m = ident_model_m(mod);
   double lo[IDENT_MAX_UNKNOWNS], hi[IDENT_MAX_UNKNOWNS], x0[IDENT_MAX_UNKNOWNS] = {0}, sd[IDENT_MAX_UNKNOWNS];
   bounds(s, lo, hi);
@@ -135,6 +164,8 @@ static void solve_ipopt(ident_model *mod, const ident_set *s, const ident_opts *
   ident_nlp_opts_init(&no);
   no.tol = 1e-6;
   no.max_iter = o->max_iterations;
+  no.max_time_s = fmax(0, time_left(c));
+  if (o->on_iteration) no.on_iteration = on_iteration, no.on_iteration_user = c;
   ident_nlp_result res;
   memset(&res, 0, sizeof res);
   so->rc = ident_nlp_solve(&pr, &no, x, &res, NULL, NULL, NULL, err);
@@ -148,10 +179,15 @@ static void solve_ipopt(ident_model *mod, const ident_set *s, const ident_opts *
 }
 
 static void solve_one(ident_model *mod, const ident_set *s, const ident_opts *o, double *x, solve_out *so,
-                      dyn_err *err) {
+                      solve_ctx *c, dyn_err *err) {
   memset(so, 0, sizeof *so);
-  if (o->solver == IDENT_SOLVER_IPOPT) solve_ipopt(mod, s, o, x, so, err);
-  else solve_ceres(mod, s, o, x, so, err);
+  if (o->solver == IDENT_SOLVER_IPOPT) solve_ipopt(mod, s, o, x, so, c, err);
+  else solve_ceres(mod, s, o, x, so, c, err);
+}
+
+/* The solve stopped at the time limit (x is its best point). */
+static int timed_out(const solve_out *so, int solver) {
+  return solver == IDENT_SOLVER_IPOPT ? so->status == IDENT_NLP_TIME_LIMIT : so->status == IDENT_LSQ_TIME_LIMIT;
 }
 
 /* ---- residual RMS and sigma ---------------------------------------------- */
@@ -223,36 +259,168 @@ static int usable(const solve_out *so) {
   return so->rc == DYN_OK || so->rc == DYN_ENOCONV || so->rc == DYN_ESOLVER;
 }
 
-/* Solves from every start with the current sigma; x gets the best result. */
+/* The cost 1/2 |r|^2 (data, coupled and diagonal priors) at x; HUGE_VAL
+ * when the simulation fails there. */
+static double start_cost(ident_model *mod, const double *x) {
+  int n = ident_model_n(mod), mr = ident_model_m(mod) + ident_model_ncoupled(mod) + n;
+  double *r = malloc((size_t)mr * sizeof *r), c = 0;
+  if (!r || ident_model_residual_prior(mod, x, r)) c = HUGE_VAL;
+  for (int i = 0; c < HUGE_VAL && i < mr; i++) c += 0.5 * r[i] * r[i];
+  free(r);
+  return c;
+}
+
+/* Solves from the start of lower cost (the nominal, or o->start: the CE
+ * start) with the current sigma, and from the other only when that solve
+ * fails (docs/identify.md sec. 7); x gets the result, *kept its start. */
 static int multistart(ident_model *mod, const ident_set *s, const ident_opts *o, double *x, solve_out *best,
-                      int *kept, int *nstarts, dyn_err *err) {
-  int n = s->n, have = 0;
+                      int *kept, int *nstarts, solve_ctx *c, dyn_err *err) {
+  int n = s->n, nst = o->start ? 2 : 1, order[2] = {0, 1};
+  double xs[2][IDENT_MAX_UNKNOWNS];
+  for (int k = 0; k < nst; k++)
+    for (int j = 0; j < n; j++) xs[k][j] = k ? clampd(o->start[j], s->u[j].lo, s->u[j].hi) : 0;
+  if (nst == 2 && start_cost(mod, xs[1]) < start_cost(mod, xs[0])) order[0] = 1, order[1] = 0;
   dyn_err e1;
   dyn_err_clear(&e1);
-  for (int k = 0; k < (o->start ? 2 : 1); k++) {
-    double xs[IDENT_MAX_UNKNOWNS];
-    for (int j = 0; j < n; j++) xs[j] = k ? clampd(o->start[j], s->u[j].lo, s->u[j].hi) : 0;
+  for (int i = 0; i < nst; i++) {
+    int k = order[i];
+    if (i && time_left(c) < 0) {
+      c->skipped = 1;
+      break;
+    }
     solve_out so;
     dyn_err ek;
     dyn_err_clear(&ek);
-    solve_one(mod, s, o, xs, &so, &ek);
+    c->phase = k ? "solve from the CE start" : "solve from the nominal";
+    c->solves_left = !(o->noise > 0);
+    solve_one(mod, s, o, xs[k], &so, c, &ek);
     (*nstarts)++;
-    if (!usable(&so)) {
-      if (!have) e1 = ek;
-      continue;
-    }
-    if (!have || so.cost < best->cost) {
+    if (usable(&so)) {
       *best = so;
       *kept = k;
-      memcpy(x, xs, (size_t)n * sizeof *x);
-      have = 1;
+      memcpy(x, xs[k], (size_t)n * sizeof *x);
+      return DYN_OK;
+    }
+    if (!i) e1 = ek;
+  }
+  *err = e1;
+  return dyn_err_prefix(err, "identify: no start could be solved");
+}
+
+/* Marks r as stopped by the time limit (the best point is its result). */
+static void mark_time_limited(const ident_opts *o, ident_result *r) {
+  r->time_limited = 1;
+  r->converged = 0;
+  r->solver_code = DYN_ENOCONV;
+  snprintf(r->solver_status, sizeof r->solver_status, "TIME_LIMIT");
+  snprintf(r->status_text, sizeof r->status_text, "time limit reached: stopped after %.3g s at the best point found",
+           o->time_limit_s);
+  snprintf(r->hint, sizeof r->hint, "the estimate is the best point found within the time limit; allow more time "
+                                    "(--time-limit) for a converged result");
+}
+
+/* The kept solve's outcome into r. */
+static void take_status(const solve_out *best, ident_result *r) {
+  r->converged = best->rc == DYN_OK;
+  r->status = best->status;
+  snprintf(r->status_text, sizeof r->status_text, "%s", best->text);
+  r->solver_code = best->rc;
+  snprintf(r->solver_status, sizeof r->solver_status, "%s", best->solver_status);
+  snprintf(r->hint, sizeof r->hint, "%s", best->hint ? best->hint : "");
+  r->cost = best->cost;
+}
+
+/* The solve on the model's (kept) unknowns from the nominal and from start
+ * (NULL: nominal only), sigma, covariance and estimates into r. */
+static int solve_kept(ident_model *mod, const ident_opts *o, const double *start, ident_result *r, solve_ctx *c,
+                      dyn_err *err) {
+  const ident_set *s = ident_model_set(mod);
+  int n = s->n;
+  r->n = n;
+  r->cov = calloc((size_t)n * n, sizeof *r->cov);
+  r->corr = calloc((size_t)n * n, sizeof *r->corr);
+  if (!r->cov || !r->corr) return dyn_err_set(err, DYN_ENOMEM, "identify: out of memory");
+  double x[IDENT_MAX_UNKNOWNS], rms;
+  solve_out best;
+  ident_opts ok = *o;
+  ok.start = start;
+  int rc = multistart(mod, s, &ok, x, &best, &r->start_kept, &r->nstarts, c, err);
+  if (rc) return rc;
+  int iterations = best.iterations, stopped = timed_out(&best, o->solver);
+  if (!(o->noise > 0)) {
+    /* sigma from the misfit of the first solve, then once more with it (not after the time limit) */
+    if ((rc = data_rms(mod, x, &rms))) return dyn_err_set(err, rc, "identify: residual at the solution");
+    ident_model_set_sigma(mod, fmax(o->noise_floor, rms));
+    r->sigma_estimated = 1;
+    if (stopped || time_left(c) < 0) c->skipped = 1;
+    else {
+      c->phase = "solve with the estimated sigma";
+      c->solves_left = 0;
+      solve_one(mod, s, o, x, &best, c, err);
+      if (!usable(&best)) return best.rc;
+      iterations += best.iterations;
+      stopped = timed_out(&best, o->solver);
     }
   }
-  if (!have) {
-    *err = e1;
-    return dyn_err_prefix(err, "identify: no start could be solved");
-  }
+  r->sigma = ident_model_sigma(mod);
+  if ((rc = data_rms(mod, x, &rms))) return dyn_err_set(err, rc, "identify: residual at the solution");
+  int undet[IDENT_MAX_UNKNOWNS];
+  if ((rc = covariance(mod, s, x, r->cov, undet, err))) return rc;
+  fill_estimates(s, o, x, undet, r);
+  take_status(&best, r);
+  if (stopped || c->skipped) mark_time_limited(o, r);
+  r->iterations = iterations;
+  r->rms_um = rms * 1e6;
   return DYN_OK;
+}
+
+/* Screens the unknowns at p = 0 (docs/identify.md, "Screening") from the
+ * Jacobian ident_model_fix_common left in the model's cache: keep and why. */
+static int screen(ident_model *mod, const ident_opts *o, unsigned char *keep, ident_hold *why, dyn_err *err) {
+  const ident_set *s = ident_model_set(mod);
+  int n = s->n, mc = ident_model_m(mod) + ident_model_ncoupled(mod);
+  double p0[IDENT_MAX_UNKNOWNS] = {0}, prior[IDENT_MAX_UNKNOWNS];
+  for (int j = 0; j < n; j++) prior[j] = s->u[j].prior;
+  double *J = malloc((size_t)mc * n * sizeof *J);
+  if (!J) return dyn_err_set(err, DYN_ENOMEM, "identify: out of memory");
+  int rc = ident_model_jacobian_coupled(mod, p0, J);
+  if (rc) *err = *ident_model_last_error(mod);
+  else rc = ident_screen(n, mc, J, prior, o->screen_ratio > 0 ? o->screen_ratio : IDENT_SCREEN_RATIO, keep, why, err);
+  free(J);
+  return rc;
+}
+
+/* The result of the kept unknowns rk spread onto the full set: held ones at
+ * p = 0 with their prior as std, uncorrelated. */
+static void expand(const ident_set *full, const unsigned char *keep, const ident_hold *why, const ident_result *rk,
+                   ident_result *r) {
+  int n = full->n, idx[IDENT_MAX_UNKNOWNS], k = 0;
+  double *cov = r->cov, *corr = r->corr;
+  *r = *rk;
+  r->n = n;
+  r->cov = cov, r->corr = corr;
+  for (int j = 0; j < n; j++) {
+    ident_estimate *e = &r->est[j];
+    if (keep[j]) {
+      idx[k] = j;
+      *e = rk->est[k++];
+      continue;
+    }
+    const ident_unknown *u = &full->u[j];
+    memset(e, 0, sizeof *e);
+    e->value = ident_unknown_edge(u, 0);
+    e->p_std = u->prior;
+    e->std = u->prior * ident_unknown_edge_scale(u);
+    e->held = why[j];
+    r->nheld++;
+  }
+  for (int j = 0; j < n; j++) cov[(size_t)j * n + j] = keep[j] ? 0 : full->u[j].prior * full->u[j].prior;
+  for (int j = 0; j < n; j++) corr[(size_t)j * n + j] = 1;
+  for (int a = 0; a < k; a++)
+    for (int b = 0; b < k; b++) {
+      cov[(size_t)idx[a] * n + idx[b]] = rk->cov[(size_t)a * k + b];
+      corr[(size_t)idx[a] * n + idx[b]] = rk->corr[(size_t)a * k + b];
+    }
 }
 
 int ident_solve(ident_model *mod, const ident_opts *o, ident_result *r, dyn_err *err) {
@@ -263,45 +431,41 @@ int ident_solve(ident_model *mod, const ident_opts *o, ident_result *r, dyn_err 
   if (o->solver != IDENT_SOLVER_CERES && o->solver != IDENT_SOLVER_IPOPT)
     return dyn_err_set(err, DYN_EINVAL, "identify: solver %d (allowed ceres, ipopt)", o->solver);
   double t0 = now_s();
-  const ident_set *s = ident_model_set(mod);
-  int n = s->n;
+  ident_set full = *ident_model_set(mod);
+  int n = full.n;
   r->n = n;
   r->cov = calloc((size_t)n * n, sizeof *r->cov);
   r->corr = calloc((size_t)n * n, sizeof *r->corr);
   if (!r->cov || !r->corr) return dyn_err_set(err, DYN_ENOMEM, "identify: out of memory");
-  double x[IDENT_MAX_UNKNOWNS], rms;
-  solve_out best;
   ident_model_set_sigma(mod, o->noise > 0 ? o->noise : 1e-6);
   double p0[IDENT_MAX_UNKNOWNS] = {0};
   int rc = ident_model_fix_common(mod, p0, err);
-  if (rc) return rc;
-  rc = multistart(mod, s, o, x, &best, &r->start_kept, &r->nstarts, err);
-  if (rc) return rc;
-  int iterations = best.iterations;
-  if (!(o->noise > 0)) {
-    /* sigma from the misfit of the first solve, then once more with it */
-    if ((rc = data_rms(mod, x, &rms))) return dyn_err_set(err, rc, "identify: residual at the solution");
-    ident_model_set_sigma(mod, fmax(o->noise_floor, rms));
-    solve_one(mod, s, o, x, &best, err);
-    if (!usable(&best)) return best.rc;
-    iterations += best.iterations;
-    r->sigma_estimated = 1;
+  unsigned char keep[IDENT_MAX_UNKNOWNS];
+  ident_hold why[IDENT_MAX_UNKNOWNS];
+  memset(keep, 1, sizeof keep);
+  memset(why, 0, sizeof why);
+  if (!rc && !o->no_screen) rc = screen(mod, o, keep, why, err);
+  int k = 0;
+  for (int j = 0; j < n; j++) k += keep[j];
+  if (!rc && k == 0) { /* every one held: the best informed is solved for, so that a result exists */
+    int b = 0;
+    for (int j = 1; j < n; j++)
+      if (why[j].std_ratio < why[b].std_ratio) b = j;
+    keep[b] = 1, k = 1;
+    memset(&why[b], 0, sizeof why[b]);
   }
-  r->sigma = ident_model_sigma(mod);
-  if ((rc = data_rms(mod, x, &rms))) return dyn_err_set(err, rc, "identify: residual at the solution");
-  int undet[IDENT_MAX_UNKNOWNS];
-  if ((rc = covariance(mod, s, x, r->cov, undet, err))) return rc;
-  fill_estimates(s, o, x, undet, r);
-  r->converged = best.rc == DYN_OK;
-  r->status = best.status;
-  snprintf(r->status_text, sizeof r->status_text, "%s", best.text);
-  r->solver_code = best.rc;
-  snprintf(r->solver_status, sizeof r->solver_status, "%s", best.solver_status);
-  snprintf(r->hint, sizeof r->hint, "%s", best.hint ? best.hint : "");
-  r->iterations = iterations;
-  r->rms_um = rms * 1e6;
-  r->cost = best.cost;
+  if (!rc && k < n) rc = ident_model_restrict(mod, keep, err);
+  if (rc) return rc;
+  double start[IDENT_MAX_UNKNOWNS];
+  for (int j = 0, c = 0; j < n && o->start; j++)
+    if (keep[j]) start[c++] = o->start[j];
+  ident_result rk;
+  memset(&rk, 0, sizeof rk);
+  solve_ctx c = {.mod = mod, .o = o, .t0 = t0};
+  rc = solve_kept(mod, o, o->start ? start : NULL, &rk, &c, err);
+  if (!rc) expand(&full, keep, why, &rk, r);
+  ident_result_free(&rk);
   r->evals = ident_model_evals(mod);
   r->wall_time_s = now_s() - t0;
-  return DYN_OK;
+  return rc;
 }

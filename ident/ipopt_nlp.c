@@ -10,6 +10,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <time.h>
 
 /* Ipopt treats |bound| >= 1e19 as infinite ("nlp_*_bound_inf"). */
 #define NLP_INF 1e20
@@ -23,13 +24,25 @@ typedef struct nlp_ctx {
   double gbuf[IDENT_NLP_MAX_M];
   double jbuf[IDENT_NLP_MAX_M * IDENT_NLP_MAX_N];
   int last_iter;
+  const ident_nlp_opts *o;
+  struct timespec t0;
+  int time_up;        /* 1: cb_iter stopped the solve at the time limit */
 } nlp_ctx;
+
+static double elapsed_since(const struct timespec *t0) {
+  struct timespec t;
+  clock_gettime(CLOCK_MONOTONIC, &t);
+  return (double)(t.tv_sec - t0->tv_sec) + 1e-9 * (double)(t.tv_nsec - t0->tv_nsec);
+}
 
 void ident_nlp_opts_init(ident_nlp_opts *o) {
   if (!o) return;
   o->tol = IDENT_NLP_TOL_DEFAULT;
   o->max_iter = IDENT_NLP_MAX_ITER_DEFAULT;
   o->lbfgs_memory = IDENT_NLP_LBFGS_MEMORY_DEFAULT;
+  o->max_time_s = 0;
+  o->on_iteration = NULL;
+  o->on_iteration_user = NULL;
 }
 
 const char *ident_nlp_status_name(int status) {
@@ -44,6 +57,7 @@ const char *ident_nlp_status_name(int status) {
     case IDENT_NLP_INVALID_PROBLEM: return "invalid problem";
     case IDENT_NLP_INTERNAL_ERROR: return "internal error";
     case IDENT_NLP_NOT_RUN: return "not run";
+    case IDENT_NLP_TIME_LIMIT: return "time limit reached";
     default: return "unknown status";
   }
 }
@@ -57,6 +71,7 @@ const char *ident_nlp_hint(int status) {
              "from a feasible point";
     case IDENT_NLP_MAX_ITERATIONS:
       return "the estimate is the last iterate; raise the iteration limit or start closer to the solution";
+    case IDENT_NLP_TIME_LIMIT: return "the estimate is the last iterate when the time limit was reached; allow more time";
     case IDENT_NLP_STEP_FAILURE:
       return "the line search or restoration phase failed, often from inexact derivatives or a nonsmooth "
              "objective: check the gradient (finite-difference step), or loosen tol";
@@ -75,7 +90,8 @@ int ident_nlp_status_code(int status) {
   switch (status) {
     case IDENT_NLP_SOLVED:
     case IDENT_NLP_ACCEPTABLE: return DYN_OK;
-    case IDENT_NLP_MAX_ITERATIONS: return DYN_ENOCONV;
+    case IDENT_NLP_MAX_ITERATIONS:
+    case IDENT_NLP_TIME_LIMIT: return DYN_ENOCONV;
     case IDENT_NLP_INVALID_PROBLEM: return DYN_EINVAL;
     default: return DYN_ESOLVER;
   }
@@ -206,6 +222,12 @@ static Bool cb_iter(Index alg_mod, Index iter, Number obj, Number inf_pr, Number
   (void)alpha_pr, (void)ls_trials;
   nlp_ctx *c = u;
   c->last_iter = iter;
+  double t = elapsed_since(&c->t0);
+  if (c->o->on_iteration) c->o->on_iteration(c->o->on_iteration_user, iter, obj, t);
+  if (c->o->max_time_s > 0 && t >= c->o->max_time_s) {
+    c->time_up = 1;
+    return FALSE;
+  }
   return TRUE;
 }
 
@@ -244,6 +266,9 @@ static int check_options(const ident_nlp_opts *o, dyn_err *err) {
   if (o->max_iter < 0) return dyn_err_set(err, DYN_EINVAL, "ident_nlp_solve: max_iter %d must be >= 0", o->max_iter);
   if (o->lbfgs_memory < 1)
     return dyn_err_set(err, DYN_EINVAL, "ident_nlp_solve: lbfgs_memory %d must be >= 1", o->lbfgs_memory);
+  if (!(o->max_time_s >= 0 && isfinite(o->max_time_s)))
+    return dyn_err_set(err, DYN_EINVAL, "ident_nlp_solve: max_time_s %g must be finite and >= 0 (0: no limit)",
+                       o->max_time_s);
   return DYN_OK;
 }
 
@@ -307,12 +332,18 @@ static int solve_locked(const ident_nlp_problem *p, const ident_nlp_opts *o, dou
     return dyn_err_set(err, DYN_ENOMEM, "ident_nlp_solve: out of memory");
   }
   c->p = p;
+  c->o = o;
   c->last_iter = 0;
+  clock_gettime(CLOCK_MONOTONIC, &c->t0);
   double obj = NAN;
   enum ApplicationReturnStatus st = IpoptSolve(ip, x, NULL, &obj, lambda, z_lo, z_hi, c);
   FreeIpoptProblem(ip);
   const char *text;
   res->status = map_status(st, &text);
+  if (st == User_Requested_Stop && c->time_up) {
+    res->status = IDENT_NLP_TIME_LIMIT;
+    text = "Stopped at the current iterate: the time limit was reached.";
+  }
   res->ipopt_status = (int)st;
   snprintf(res->ipopt_name, sizeof res->ipopt_name, "%s", ipopt_enum_name(st));
   snprintf(res->text, sizeof res->text, "%s", text);

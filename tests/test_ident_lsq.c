@@ -190,7 +190,9 @@ static void test_bounds_kkt(void **state) {
 
 /* ---- the active-bound trap (docs/solvers.md): r = (x1 - 1, x2 - x1), x1 <= 0, start (-0.5, 2).
  * Constrained minimum (0, 0), F = 1/2. Ceres' projected LM stalls at
- * x2 ~ 0.21 reporting convergence; the re-solve with x1 held reaches it. */
+ * x2 ~ 0.21 reporting convergence; the re-solve with x1 held reaches it
+ * (with bound_resolve the first solve stops as soon as x1 has sat on its
+ * bound after two successful steps). */
 static int trap_res(void *u, const double *x, double *r) {
   (void)u;
   r[0] = x[0] - 1;
@@ -221,7 +223,9 @@ static void test_bound_trap(void **state) {
   assert_int_equal(ident_lsq_solve(p, &o, y, &s, &err), DYN_OK);
   assert_int_equal(s.second_solve_run, 1);
   assert_int_equal(s.second_solve_kept, 1);
-  assert_close(s.first_solve_cost, trapped, 1e-12, 1e-9, "first solve alone is the trapped one");
+  /* the first solve hands over once the same bound is active twice: it ends
+   * no lower than the trap, and the re-solve finishes the job */
+  assert_true(s.first_solve_cost >= trapped - 1e-9);
   assert_close(y[0], 0.0, 1e-12, 0, "trap: x1 on its bound");
   assert_close(y[1], 0.0, 1e-8, 0, "trap: x2 after the re-solve");
   assert_close(s.final_cost, 0.5, 1e-12, 0, "trap: cost after the re-solve");

@@ -173,6 +173,7 @@ typedef struct lin_case {
   sim_meas meas;
   double y[200];
   unsigned char present[200];
+  int screen;  /* 1: ident_solve screens (the closed-form tests solve every unknown) */
 } lin_case;
 
 /* Four unknowns: X.kv strongly determined, Y.kv weakly (std > 0.5 prior),
@@ -219,6 +220,7 @@ static void lin_run(lin_case *c, int solver, double noise, int threads, ident_re
   ident_opts_init(&o);
   o.solver = solver;
   o.noise = noise;
+  o.no_screen = !c->screen;
   assert_int_equal(ident_solve(mod, &o, r, &err), 0);
   ident_model_free(&mod);
 }
@@ -327,6 +329,75 @@ static void test_linear_ipopt(void **state) {
   free(c);
 }
 
+/* Screening: the zero column (Z.kv) and the weak one (Y.kv: with every other
+ * unknown known its std would be 0.9999 of its prior) are held at p = 0
+ * with their prior as std, named as having no effect; X.kv and A.backlash
+ * are solved and equal the ridge closed form of the problem without the
+ * held columns, and the held ones cost no simulation after the start. */
+static void test_linear_screened(void **state) {
+  (void)state;
+  lin_case *c = calloc(1, sizeof *c);
+  lin_setup(c);
+  c->screen = 1;
+  ident_result r, full;
+  lin_run(c, IDENT_SOLVER_CERES, 1e-6, 1, &r);
+  c->screen = 0;
+  lin_run(c, IDENT_SOLVER_CERES, 1e-6, 1, &full);
+  assert_true(r.converged);
+  assert_int_equal(r.nheld, 2);
+  for (int j = 1; j <= 2; j++) {
+    assert_int_equal(r.est[j].held.reason, IDENT_HELD_NO_EFFECT);
+    assert_true(r.est[j].held.best_ratio > IDENT_SCREEN_RATIO);
+    assert_false(r.est[j].identifiable);
+    assert_true(r.est[j].p == 0);
+    assert_close(r.est[j].p_std, c->s.u[j].prior, 0, 1e-12, "held: std = prior");
+    assert_true(r.corr[j * NP + 0] == 0 && r.corr[j * NP + j] == 1);
+  }
+  assert_int_equal(r.est[0].held.reason, IDENT_HELD_NO);
+  assert_int_equal(r.est[3].held.reason, IDENT_HELD_NO);
+  for (int i = 0; i < c->L.npts; i++) c->L.A[i][1] = c->L.A[i][2] = 0; /* the reduced problem's closed form */
+  check_ridge(c, &r, 1e-6, 1e-7, "ceres, screened");
+  assert_true(r.evals < full.evals);
+  ident_result_free(&r);
+  ident_result_free(&full);
+  sim_piece_free(&c->pc);
+  free(c);
+}
+
+/* ident_screen alone: a column that is a multiple of another, with a prior
+ * far narrower than its partner's, is held as collinear and names the
+ * partner; an exactly collinear pair of equal priors is not held (holding
+ * one would hand its effect to the other; the covariance reports both
+ * undetermined); a zero column is held as having no effect. */
+static void test_screen_rules(void **state) {
+  (void)state;
+  enum { M = 30, N = 4 };
+  double J[M * N], prior[N] = {1, 1, 1, 1};
+  for (int i = 0; i < M; i++) {
+    double a = sin(0.7 * i + 0.2), b = cos(1.3 * i);
+    J[i * N + 0] = 3 * a;
+    J[i * N + 1] = 3 * a; /* the same column as 0 */
+    J[i * N + 2] = 2 * b;
+    J[i * N + 3] = 0;     /* no effect */
+  }
+  unsigned char keep[N];
+  ident_hold why[N];
+  dyn_err err;
+  assert_int_equal(ident_screen(N, M, J, prior, IDENT_SCREEN_RATIO, keep, why, &err), 0);
+  assert_true(keep[0] && keep[1] && keep[2] && !keep[3]);
+  assert_int_equal(why[3].reason, IDENT_HELD_NO_EFFECT);
+  assert_close(why[3].best_ratio, 1, 0, 1e-15, "zero column: best ratio 1");
+  /* column 1 now 0.1 times column 2 with a prior 10 times its own: collinear */
+  for (int i = 0; i < M; i++) J[i * N + 1] = 0.1 * J[i * N + 2];
+  prior[2] = 10;
+  assert_int_equal(ident_screen(N, M, J, prior, IDENT_SCREEN_RATIO, keep, why, &err), 0);
+  assert_true(keep[0] && !keep[1] && keep[2] && !keep[3]);
+  assert_int_equal(why[1].reason, IDENT_HELD_COLLINEAR);
+  assert_int_equal(why[1].partner, 2);
+  assert_true(why[1].best_ratio < IDENT_SCREEN_RATIO && why[1].std_ratio > IDENT_SCREEN_RATIO);
+  assert_int_equal(ident_screen(N, M, J, prior, 0, keep, why, &err), DYN_EINVAL);
+}
+
 /* ---- the real forward model ------------------------------------------------- */
 
 /* sim_run's stages by hand: piece and tool path of ctl, feed planning with
@@ -421,7 +492,8 @@ int main(void) {
       cmocka_unit_test(test_mapping_round_trip),     cmocka_unit_test(test_linear_ceres),
       cmocka_unit_test(test_linear_sigma_estimated), cmocka_unit_test(test_linear_ipopt),
       cmocka_unit_test(test_forward_matches_sim_run), cmocka_unit_test(test_linear_common_kv),
-      cmocka_unit_test(test_forward_kinematics),
+      cmocka_unit_test(test_forward_kinematics),     cmocka_unit_test(test_linear_screened),
+      cmocka_unit_test(test_screen_rules),
   };
   return cmocka_run_group_tests(tests, NULL, NULL);
 }

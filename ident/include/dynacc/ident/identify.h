@@ -158,7 +158,9 @@ int ident_model_create(const sim_machine *m, const ident_set *s, const sim_piece
                        const ident_model_opts *o, ident_model **out, dyn_err *err);
 void ident_model_free(ident_model **mod);
 
-/* Sizes: unknowns n, data residuals m (present points or zones). */
+/* Sizes: unknowns n, data residuals m (present points or zones). A new
+ * sigma keeps the cached residual and Jacobian (they are kept before
+ * whitening): no simulation is repeated for it. */
 int ident_model_n(const ident_model *mod);
 const ident_set *ident_model_set(const ident_model *mod);
 int ident_model_m(const ident_model *mod);
@@ -201,9 +203,70 @@ int ident_model_jacobian_prior(void *mod, const double *p, double *J);
 long ident_model_evals(const ident_model *mod);
 const dyn_err *ident_model_last_error(const ident_model *mod);
 
+/* Restricts the model to the unknowns with keep[j] != 0 (in their order),
+ * the others held at p = 0, their nominal value: afterwards the model's
+ * set, n and every vector are those of the kept unknowns. The cached
+ * residual and Jacobian stay valid where the held entries of their point
+ * are 0 (no simulation is repeated). Returns DYN_OK, or DYN_EINVAL when no
+ * unknown is kept. */
+int ident_model_restrict(ident_model *mod, const unsigned char *keep, dyn_err *err);
+
+/* ---- screening (ident/ident_screen.c) ----------------------------------- */
+
+/* An unknown is held at its nominal value before the solve when its
+ * posterior std at the start, in the linearised problem with every prior,
+ * exceeds IDENT_SCREEN_RATIO times its prior: the piece tells almost
+ * nothing about it (docs/identify.md, "Screening"). Above the identifiable
+ * rule's 0.5, so that an unknown that would be flagged identifiable is never
+ * held, except through non-linearity between the start and the solution. */
+#define IDENT_SCREEN_RATIO 0.9
+
+/* Ceres stops (converged) when a successful step lowers the cost 1/2 |r|^2
+ * (whitened, priors included) by less than this: the minimum is then
+ * within about sqrt(2 x 1e-3) = 0.045 posterior standard deviations, far
+ * below what the result reports, and further steps only chase the
+ * finite-difference noise (docs/identify.md, "When the solve stops"). */
+#define IDENT_COST_CHANGE_STOP 1e-3
+
+enum { IDENT_HELD_NO = 0, IDENT_HELD_NO_EFFECT, IDENT_HELD_COLLINEAR };
+
+typedef struct ident_hold {
+  int reason;        /* IDENT_HELD_*: NO_EFFECT when even with every other unknown known its std
+                        would exceed the ratio (a zero or tiny column); COLLINEAR when only
+                        the others make it so (its column is nearly a combination of theirs) */
+  int partner;       /* COLLINEAR: the unknown most correlated with it when it was held, else -1 */
+  double corr;       /* that correlation at the start */
+  double std_ratio;  /* its posterior std / prior at the start when it was held */
+  double best_ratio; /* 1 / sqrt(1 + |J_j prior_j|^2): the ratio with every other unknown known */
+} ident_hold;
+
+/* Screens the n unknowns with the whitened Jacobian J (m x n, row-major; data
+ * rows and coupled prior rows) and the priors (n, in p units): holds the
+ * unknown of largest scaled posterior variance above ratio^2, recomputes,
+ * and repeats until none is above. keep (out, n): 1 kept, 0 held; why (out,
+ * n): the reason of each held unknown (reason IDENT_HELD_NO for the kept).
+ * Deterministic. Returns DYN_OK, DYN_EINVAL, DYN_ENOMEM or DYN_EINTERNAL. */
+int ident_screen(int n, int m, const double *J, const double *prior, double ratio, unsigned char *keep,
+                 ident_hold *why, dyn_err *err);
+
 /* ---- the identification (ident/identify.c) ------------------------------ */
 
 enum { IDENT_SOLVER_CERES = 0, IDENT_SOLVER_IPOPT };
+
+/* Where an identification is, after every solver iteration. */
+typedef struct ident_progress_info {
+  const char *phase;          /* "solve from the nominal", "solve from the CE start",
+                                 "solve with the estimated sigma" */
+  int iteration;              /* of this solve (0: its start) */
+  int max_iterations;         /* of this solve */
+  double cost;                /* 1/2 |r|^2 with priors (Ceres) or the MAP objective (Ipopt) */
+  double elapsed_s;           /* since ident_solve began */
+  double time_limit_s;        /* the limit, 0 = none */
+  long simulations;           /* so far */
+  int solves_left;            /* solves still to come after this one (at most) */
+} ident_progress_info;
+
+typedef void (*ident_iteration_fn)(void *user, const ident_progress_info *p);
 
 typedef struct ident_opts {
   int solver;                 /* IDENT_SOLVER_CERES (default) or IDENT_SOLVER_IPOPT */
@@ -212,6 +275,12 @@ typedef struct ident_opts {
   const double *start;        /* a second start (n, p units, e.g. ident_ce_start), NULL: nominal only */
   int max_iterations;         /* per solve (default 50) */
   double identifiable_ratio;  /* identifiable: posterior std < ratio * prior (default 0.5) */
+  int no_screen;              /* 1: iterate on every unknown (no screening) */
+  double time_limit_s;        /* > 0: stop at the best point after this many seconds of wall time
+                                 (DYN_ENOCONV, solver_status "TIME_LIMIT"); 0 (default): none */
+  ident_iteration_fn on_iteration; /* NULL or called after every solver iteration */
+  void *on_iteration_user;
+  double screen_ratio;        /* held when the start's std > ratio * prior (default IDENT_SCREEN_RATIO) */
 } ident_opts;
 
 void ident_opts_init(ident_opts *o);
@@ -223,10 +292,13 @@ typedef struct ident_estimate {
   int undetermined;           /* the data alone leave it undetermined (covariance null space) */
   int identifiable;           /* !undetermined and p_std < identifiable_ratio * prior */
   int at_bound;               /* -1 lower, +1 upper, 0 inside */
+  ident_hold held;            /* held.reason != IDENT_HELD_NO: held at the nominal by the screening (p = 0,
+                                 std = prior, not identifiable, uncorrelated) */
 } ident_estimate;
 
 typedef struct ident_result {
   int n;
+  int nheld;                  /* unknowns held by the screening */
   ident_estimate est[IDENT_MAX_UNKNOWNS];
   double *corr;               /* n x n correlation of the posterior */
   double *cov;                /* n x n posterior covariance of p */
@@ -247,6 +319,7 @@ typedef struct ident_result {
   int sigma_estimated;
   double cost;                /* 1/2 |r|^2 with priors at the solution */
   long evals;                 /* simulations run */
+  int time_limited;           /* 1: stopped by o->time_limit_s */
   double wall_time_s;
 } ident_result;
 
@@ -265,6 +338,11 @@ typedef struct ident_result {
 int ident_ce_start(const ident_set *s, const sim_piece *pc, const sim_sens_table *t, const sim_meas *meas,
                    double *p0, int *found, dyn_err *err);
 
+/* Before the solve, unless o->no_screen, the unknowns are screened at p = 0
+ * (ident_screen on the Jacobian that ident_model_fix_common computes) and
+ * the model is restricted to the kept ones (ident_model_restrict: after
+ * the call the model holds only those); r covers every unknown of the set
+ * the model was created with, the held ones with est[j].held set. */
 int ident_solve(ident_model *mod, const ident_opts *o, ident_result *r, dyn_err *err);
 void ident_result_free(ident_result *r);
 

@@ -45,8 +45,14 @@ typedef enum ident_lsq_termination {
   IDENT_LSQ_CONVERGENCE = 0,   /* a tolerance was met */
   IDENT_LSQ_MAX_ITERATIONS,    /* iteration limit reached; x is the best point found */
   IDENT_LSQ_FAILURE,           /* numerical failure or a failing callback at the start */
-  IDENT_LSQ_NOT_RUN            /* no solve yet */
+  IDENT_LSQ_NOT_RUN,           /* no solve yet */
+  IDENT_LSQ_TIME_LIMIT         /* the time limit was reached; x is the best point found */
 } ident_lsq_termination;
+
+/* Called after every iteration of a solve (one call at a time): its
+ * number (0 = the start), the cost F there and the seconds since the
+ * solve began. */
+typedef void (*ident_lsq_iter_fn)(void *user, int iteration, double cost, double elapsed_s);
 
 #define IDENT_LSQ_MAX_ITER_DEFAULT 200
 #define IDENT_LSQ_FTOL_DEFAULT 1e-12     /* |dF| / F */
@@ -73,6 +79,14 @@ typedef struct ident_lsq_opts {
                                  and solve again from the result; keep the better (docs/solvers.md: an active bound) */
   double bound_tol;           /* x_j is on its bound when within bound_tol * max(1, |bound|)
                                  (default IDENT_LSQ_BOUND_TOL_DEFAULT) */
+  double max_time_s;          /* > 0: stop after this many seconds of wall time, at the best point
+                                 (checked between iterations; IDENT_LSQ_TIME_LIMIT); 0 (default): none */
+  double cost_change_stop;    /* > 0: converged when a successful step lowers F by less than this
+                                 (absolute, in F's units; for whitened residuals 1e-3 means the
+                                 minimum is within a few hundredths of a standard deviation);
+                                 0 (default): Ceres' tolerances only */
+  ident_lsq_iter_fn on_iteration; /* NULL (default) or called after every iteration */
+  void *on_iteration_user;
 } ident_lsq_opts;
 
 /* Fills every field with its default. */

@@ -65,6 +65,11 @@ typedef struct ident_nlp_opts {
   double tol;        /* Ipopt "tol", scaled NLP error, > 0 (default IDENT_NLP_TOL_DEFAULT) */
   int max_iter;      /* Ipopt "max_iter", >= 0 (default IDENT_NLP_MAX_ITER_DEFAULT) */
   int lbfgs_memory;  /* Ipopt "limited_memory_max_history", >= 1 (default 6); without hess only */
+  double max_time_s; /* > 0: stop after this many seconds of wall time at the current iterate (checked
+                        after every iteration; IDENT_NLP_TIME_LIMIT); 0 (default): none */
+  void (*on_iteration)(void *user, int iteration, double objective, double elapsed_s); /* NULL or called
+                        after every iteration */
+  void *on_iteration_user;
 } ident_nlp_opts;
 
 void ident_nlp_opts_init(ident_nlp_opts *o);
@@ -79,7 +84,8 @@ typedef enum ident_nlp_status {
   IDENT_NLP_EVAL_ERROR,       /* a callback failed or returned a non-finite number */
   IDENT_NLP_INVALID_PROBLEM,  /* inconsistent bounds, too few degrees of freedom, bad option */
   IDENT_NLP_INTERNAL_ERROR,   /* Ipopt exception, memory, internal */
-  IDENT_NLP_NOT_RUN
+  IDENT_NLP_NOT_RUN,
+  IDENT_NLP_TIME_LIMIT        /* max_time_s reached: x is the last iterate */
 } ident_nlp_status;
 
 typedef struct ident_nlp_result {
