@@ -6,6 +6,7 @@
 
 #include <cjson/cJSON.h>
 
+#include "ident_json.h"
 #include "pipeline.h"
 
 static const char usage[] =
@@ -60,39 +61,9 @@ static void print_report(const sim_machine *m, const ident_set *s, const ident_r
   }
 }
 
-static void print_json(const sim_machine *m, const char *meas, const ident_set *s, const ident_result *r,
-                       int solver) {
-  cJSON *o = cJSON_CreateObject(), *ps, *ns, *cr;
-  cJSON_AddStringToObject(o, "case", m->source);
-  cJSON_AddStringToObject(o, "measurement", meas);
-  cJSON_AddStringToObject(o, "solver", solver ? "ipopt" : "ceres");
-  cJSON_AddBoolToObject(o, "converged", r->converged);
-  cJSON_AddStringToObject(o, "status", r->status_text);
-  cJSON_AddStringToObject(o, "solver_status", r->solver_status);
-  cJSON_AddStringToObject(o, "hint", r->hint);
-  cJSON_AddNumberToObject(o, "rms_um", r->rms_um);
-  cJSON_AddNumberToObject(o, "sigma_um", r->sigma * 1e6);
-  cJSON_AddBoolToObject(o, "sigma_estimated", r->sigma_estimated);
-  cJSON_AddNumberToObject(o, "iterations", r->iterations);
-  cJSON_AddNumberToObject(o, "simulations", (double)r->evals);
-  cJSON_AddItemToObject(o, "run", cli_run_json(r));
-  cJSON_AddItemToObject(o, "parameters", ps = cJSON_CreateArray());
-  cJSON_AddItemToObject(o, "nuisance", ns = cJSON_CreateArray());
-  for (int j = 0; j < s->n; j++)
-    cJSON_AddItemToArray(s->u[j].kind == IDENT_U_SERVO ? ps : ns, cli_unknown_json(&s->u[j], &r->est[j], 1));
-  cJSON *held = cJSON_AddArrayToObject(o, "held");
-  for (int j = 0; j < s->n; j++) {
-    if (!r->est[j].held.reason) continue;
-    cJSON *h = cJSON_CreateObject();
-    char why[320];
-    cli_held_reason(s, &r->est[j], why, sizeof why);
-    cJSON_AddStringToObject(h, "axis", s->u[j].kind == IDENT_U_SERVO ? sim_axis_names[s->u[j].axis] : "kinematics");
-    cJSON_AddStringToObject(h, "name", s->u[j].name);
-    cJSON_AddStringToObject(h, "reason", why);
-    cJSON_AddItemToArray(held, h);
-  }
-  cJSON_AddItemToObject(o, "correlation", cr = cJSON_CreateArray());
-  for (int i = 0; i < s->n; i++) cJSON_AddItemToArray(cr, cJSON_CreateDoubleArray(r->corr + (size_t)i * s->n, s->n));
+static void print_json(const sim_machine *m, const char *meas, const sim_meas *ms, const ident_set *s,
+                       const ident_result *r, int solver) {
+  cJSON *o = cli_ident_json(m, meas, ms, s, r, solver);
   char *txt = cJSON_Print(o);
   if (txt) puts(txt);
   free(txt);
@@ -107,7 +78,7 @@ static int run(const cli_pipe_args *c, const sim_machine *m, sim_piece *pc, sim_
   if ((rc = cli_pipe_unknowns(c, m, &s)) || (rc = cli_pipe_measurement(c, m, pc, ms))) return rc;
   ident_result r;
   rc = cli_pipe_identify(c, "identify", m, &s, pc, ms, NULL, &r);
-  if (!rc && c->json) print_json(m, c->meas, &s, &r, c->solver);
+  if (!rc && c->json) print_json(m, c->meas, ms, &s, &r, c->solver);
   else if (!rc) print_report(m, &s, &r, c->solver);
   if (!rc) rc = cli_pipe_unconverged("identify", &r);
   ident_result_free(&r);

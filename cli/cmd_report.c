@@ -17,7 +17,7 @@ static const char usage[] =
     "                     [--solver ceres|ipopt] [--md FILE] [--axis-map AX1=X,...] [--param-set N]\n"
     "                     [--noise-um S] [--zones] [--allow-missing] [--no-nuisance] [--no-ce-start]\n"
     "                     [--no-cache] [--threads N]\n"
-    "                     [--max-iterations N] [--no-screen] [--time-limit S]\n"
+    "                     [--max-iterations N] [--no-screen] [--time-limit S] [--from FILE]\n"
     "\n"
     "Evaluates, identifies and tunes the machine CASE (default: the embedded default case) from a\n"
     "measured S piece as `dynacc evaluate`, `identify` and `tune` do, and writes one self-contained\n"
@@ -41,6 +41,8 @@ static const char usage[] =
     "  --max-iterations N  solver iterations (default 50); at the limit: exit 8, not converged\n"
     "  --no-screen       iterate on every unknown (default: hold those the piece tells almost\n"
     "                    nothing about at their nominal values)\n"
+    "  --from FILE       take the identification from a saved identify --json result (same case,\n"
+    "                    --set and measurement; checked) instead of identifying again\n"
     "  --time-limit S    stop the identification after S seconds at the best point found:\n"
     "                    exit 8, not converged (default: no limit)\n";
 

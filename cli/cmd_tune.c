@@ -14,7 +14,7 @@ static const char usage[] =
     "                   [--axis-map AX1=X,AX2=Y,...] [--param-set N] [--params X.kv,...] [--json]\n"
     "                   [--noise-um S] [--no-nuisance] [--solver ceres|ipopt] [--zones] [--allow-missing]\n"
     "                   [--no-ce-start] [--no-cache] [--threads N]\n"
-    "                   [--max-iterations N] [--no-screen] [--time-limit S]\n"
+    "                   [--max-iterations N] [--no-screen] [--time-limit S] [--from FILE]\n"
     "\n"
     "Identifies the machine CASE (the design; default: the embedded default case) from a measured\n"
     "S piece as `dynacc identify` does, then proposes controller changes that restore the design:\n"
@@ -39,6 +39,8 @@ static const char usage[] =
     "  --max-iterations N  solver iterations (default 50); at the limit: exit 8, not converged\n"
     "  --no-screen       iterate on every unknown (default: hold those the piece tells almost\n"
     "                    nothing about at their nominal values)\n"
+    "  --from FILE       take the identification from a saved identify --json result (same case,\n"
+    "                    --set and measurement; checked) instead of identifying again\n"
     "  --time-limit S    stop the identification after S seconds at the best point found:\n"
     "                    exit 8, not converged (default: no limit)\n";
 

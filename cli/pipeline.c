@@ -1,6 +1,7 @@
 /* The measured-piece pipeline of evaluate, identify, tune and report. */
 #include "pipeline.h"
 #include "progress.h"
+#include "ident_json.h"
 
 #include "dynacc/io/meas.h"
 
@@ -16,7 +17,7 @@
 /* ---- options ------------------------------------------------------------------ */
 
 enum { O_SET = 256, O_JSON, O_NOISE, O_MISSING, O_NOCACHE, O_SOLVER, O_PARAMS, O_ZONES, O_NONUIS, O_NOCE,
-       O_THREADS, O_MAXIT, O_NOSCREEN, O_TLIMIT, O_MD, O_LISTING, O_AXMAP, O_PSET, O_OUT, O_HELP };
+       O_THREADS, O_MAXIT, O_NOSCREEN, O_TLIMIT, O_FROM, O_MD, O_LISTING, O_AXMAP, O_PSET, O_OUT, O_HELP };
 
 typedef struct pipe_option {
   struct option o;
@@ -39,6 +40,7 @@ static const pipe_option options[] = {
     {{"no-screen", 0, 0, O_NOSCREEN}, CLI_PIPE_IDENT},
     {{"time-limit", 1, 0, O_TLIMIT}, CLI_PIPE_IDENT},
     {{"md", 1, 0, O_MD}, CLI_PIPE_TUNE},
+    {{"from", 1, 0, O_FROM}, CLI_PIPE_TUNE},
     {{"listing", 1, 0, O_LISTING}, CLI_PIPE_LISTING},
     {{"axis-map", 1, 0, O_AXMAP}, CLI_PIPE_TUNE},
     {{"param-set", 1, 0, O_PSET}, CLI_PIPE_TUNE},
@@ -72,6 +74,7 @@ static int parse_option(const char *cmd, int o, cli_pipe_args *a) {
     case O_NOSCREEN: a->no_screen = 1; return 0;
     case O_TLIMIT: return cli_parse_double(cmd, "--time-limit", optarg, 0.1, 1e6, &a->time_limit_s);
     case O_MD: a->md_path = optarg; return 0;
+    case O_FROM: a->from = optarg; return 0;
     case O_LISTING: a->listing = optarg; return 0;
     case O_AXMAP: a->axis_map = optarg; return 0;
     case O_PSET: return cli_parse_count(cmd, "--param-set", optarg, 0, TUNE_MD_MAX_INDEX - 1, &a->param_set);
@@ -101,6 +104,8 @@ int cli_pipe_parse(const char *cmd, const char *usage, unsigned groups, int argc
     rc = parse_option(cmd, o, a);
   }
   if (rc) return rc;
+  if (a->from && a->params)
+    return cli_usage_error(cmd, "--params cannot be given with --from (the unknowns are the saved result's)");
   int npos = argc - optind;
   if (npos < 1) return cli_usage_error(cmd, "missing the measurement MEASURED.csv");
   if (npos > 2) return cli_usage_error(cmd, "unexpected argument '%s'", argv[optind + 2]);
@@ -196,9 +201,10 @@ static int zones_measured(const sim_piece *pc, const sim_meas *ms) {
   return 0;
 }
 
-int cli_pipe_identify(const cli_pipe_args *a, const char *label, const sim_machine *m, const ident_set *s,
+int cli_pipe_identify(const cli_pipe_args *a, const char *label, const sim_machine *m, ident_set *s,
                       const sim_piece *pc, const sim_meas *ms, const sim_sens_table *t, ident_result *r) {
   memset(r, 0, sizeof *r);
+  if (a->from) return cli_ident_from(a->from, m, ms, s, r);
   double p0[IDENT_MAX_UNKNOWNS];
   int found = 0, rc;
   if (!a->no_ce && (rc = ce_start(a, m, s, pc, ms, t, p0, &found))) return rc;

@@ -21,7 +21,7 @@ enum {
   CLI_PIPE_JSON = 1u << 1,    /* --json */
   CLI_PIPE_IDENT = 1u << 2,   /* --solver --params --zones --no-nuisance --no-ce-start --threads --max-iterations
                                  --no-screen --time-limit */
-  CLI_PIPE_TUNE = 1u << 3,    /* --md --axis-map --param-set */
+  CLI_PIPE_TUNE = 1u << 3,    /* --md --axis-map --param-set --from */
   CLI_PIPE_LISTING = 1u << 4, /* --listing FILE */
   CLI_PIPE_OUT = 1u << 5,     /* --out DIR */
 };
@@ -31,6 +31,7 @@ typedef struct cli_pipe_args {
   const char *meas;           /* the measurement (positional) */
   const char *params;         /* --params, NULL = all 25 */
   const char *md_path, *listing, *axis_map, *out;
+  const char *from;           /* --from FILE: a saved identify --json result instead of identifying */
   double noise_um;            /* 0 = estimated */
   int threads;                /* 0 = default */
   int max_iterations;         /* --max-iterations; 0 = the library's default (50) */
@@ -66,11 +67,12 @@ int cli_pipe_unknowns(const cli_pipe_args *a, const sim_machine *m, ident_set *s
 
 /* The identification as `dynacc identify` runs it: the CE start (unless
  * --no-ce-start; from t, or from the tables of m computed here when t is
- * NULL), the model (--zones, --threads), the solve (--solver, --noise-um).
- * label prefixes the progress line on a terminal ("identify: N
- * simulations (stage)"). r is filled; free with ident_result_free (also on
- * failure). */
-int cli_pipe_identify(const cli_pipe_args *a, const char *label, const sim_machine *m, const ident_set *s,
+ * NULL), the model (--zones, --threads), the solve (--solver, --noise-um,
+ * --time-limit). label prefixes the progress line on a terminal. With
+ * --from, the saved result instead (checked against m and ms; s is then
+ * the result's unknowns). r is filled; free with ident_result_free (also
+ * on failure). */
+int cli_pipe_identify(const cli_pipe_args *a, const char *label, const sim_machine *m, ident_set *s,
                       const sim_piece *pc, const sim_meas *ms, const sim_sens_table *t, ident_result *r);
 
 /* After cli_pipe_identify: 0 if r converged; else prints "LABEL: the

@@ -18,6 +18,45 @@ check "X kv found" jq -e '.parameters[] | select(.axis == "X" and .name == "kv")
 check "Y kv unchanged" jq -e '.parameters[] | select(.axis == "Y" and .name == "kv")
   | (((.value - 2.5) | fabs) < 3 * .std + 1e-3)' "$tmp/out"
 
+# the saved result, reused by tune --from: the same proposal as identifying again, and refused for
+# another case (--set), another measurement or a changed file, exit 3 naming the field
+check "held and run summary" jq -e '(.held | type == "array") and (.run.simulations > 0) and (.run.wall_time_s > 0)
+  and (.run.time_limited == false) and (.model_version | length > 0) and (.case_key | length == 16)
+  and (.measurement_digest | length == 16)' "$tmp/out"
+cp "$tmp/out" "$tmp/id.json"
+check "tune --from" expect_exit 0 "$bin" tune "$tmp/x.csv" --from "$tmp/id.json"
+cp "$tmp/out" "$tmp/tune_from.txt"
+check "tune identifying again" expect_exit 0 "$bin" tune "$tmp/x.csv" --params X.kv,Y.kv --no-nuisance
+check "tune --from proposes the same" cmp "$tmp/out" "$tmp/tune_from.txt"
+check "--from another case exits 3" expect_exit 3 "$bin" tune "$tmp/x.csv" --from "$tmp/id.json" --set X.kv=2.6
+check "--from another case message" grep -q "id.json: case_key .* give the same case and --set" "$tmp/err"
+check "simulate another piece" expect_exit 0 "$bin" simulate --noise-um 1 --seed 9 --out "$tmp/y.csv"
+check "--from another measurement exits 3" expect_exit 3 "$bin" tune "$tmp/y.csv" --from "$tmp/id.json"
+check "--from another measurement message" grep -q "id.json: measurement_digest" "$tmp/err"
+check "--from with --params is usage" expect_exit 2 "$bin" tune "$tmp/x.csv" --from "$tmp/id.json" --params X.kv
+jq '.parameters[0].value = -1' "$tmp/id.json" > "$tmp/bad.json"
+check "--from an impossible value exits 3" expect_exit 3 "$bin" tune "$tmp/x.csv" --from "$tmp/bad.json"
+check "--from an impossible value message" grep -q "bad.json: unknown 'kv': value -1 .* outside its bounds" "$tmp/err"
+echo '{"parameters": [' > "$tmp/trunc.json"
+check "--from not JSON exits 3" expect_exit 3 "$bin" report "$tmp/x.csv" --from "$tmp/trunc.json" --out "$tmp/rep"
+check "--from not JSON message" grep -q "trunc.json: is not JSON" "$tmp/err"
+
+# the time limit: stops at the best point, exit 8, TIME_LIMIT, the estimate printed
+check "time limit exits 8" expect_exit 8 "$bin" identify "$tmp/x.csv" --params X.kv,Y.kv,A.kv,B.kv --no-ce-start \
+  --time-limit 0.5 --json
+check "time limit json" jq -e '(.converged == false) and (.solver_status == "TIME_LIMIT") and .run.time_limited
+  and (.parameters | length == 4)' "$tmp/out"
+check "time limit message" grep -q "did not converge (TIME_LIMIT)" "$tmp/err"
+check "bad --time-limit" expect_exit 2 "$bin" identify "$tmp/x.csv" --time-limit 0
+
+# screening: Z's parameters (the piece hardly moves Z) held and named
+check "screened identify" expect_exit 0 "$bin" identify "$tmp/x.csv" --params X.kv,Y.kv,Z.kv,Z.jerk --no-nuisance --json
+check "Z held with a reason" jq -e '([.held[] | select(.axis == "Z")] | length == 2)
+  and (.held[0].reason | test("no effect"))
+  and ([.parameters[] | select(.axis == "Z") | .held and (.identifiable | not)] | all)' "$tmp/out"
+check "--no-screen holds none" expect_exit 0 "$bin" identify "$tmp/x.csv" --params X.kv,Y.kv,Z.kv --no-nuisance --no-screen --json
+check "--no-screen json" jq -e '(.held | length == 0)' "$tmp/out"
+
 # (Ceres against Ipopt on the real model: long_identify.c; Ipopt is slow here)
 
 # bad input
