@@ -6,6 +6,8 @@
 #include <string.h>
 #include <unistd.h>
 
+#include <time.h>
+
 #include <cjson/cJSON.h>
 
 #include "cli.h"
@@ -46,10 +48,27 @@ static int parse_percent(const char *opt, const char *text, double *out) {
   return rc;
 }
 
+static double now_s(void) {
+  struct timespec t;
+  clock_gettime(CLOCK_MONOTONIC, &t);
+  return (double)t.tv_sec + 1e-9 * (double)t.tv_nsec;
+}
+
+/* The table's run: start time, simulations, whether it came from the cache. */
+typedef struct sens_run {
+  double t0, wall_s;
+  int simulations, from_cache;
+} sens_run;
+
+static sens_run last_run;
+
 static void progress(void *ctx, int done, int total) {
   (void)ctx;
-  fprintf(stderr, "\rsensitivity: %d of %d simulations", done, total);
+  double el = now_s() - last_run.t0;
+  fprintf(stderr, "\r\033[Ksensitivity: %d of %d simulations, %.1f s", done, total, el);
+  if (done > 0 && done < total) fprintf(stderr, "; left: ~%.0f s", el / done * (total - done));
   if (done == total) fputc('\n', stderr);
+  fflush(stderr);
 }
 
 static const char *cache_dir(char *buf, size_t n) {
@@ -169,6 +188,12 @@ static cJSON *table_json(const sim_sens_table *t) {
 
 static int write_json(FILE *out, const void *ctx, dyn_err *err) {
   cJSON *j = table_json(ctx);
+  if (j && out == stdout) { /* the run summary on standard output only: the --out file stays the table's */
+    cJSON *r = cJSON_AddObjectToObject(j, "run");
+    cJSON_AddNumberToObject(r, "wall_time_s", last_run.wall_s);
+    cJSON_AddNumberToObject(r, "simulations", last_run.simulations);
+    cJSON_AddBoolToObject(r, "from_cache", last_run.from_cache);
+  }
   char *s = j ? cJSON_Print(j) : NULL;
   int rc = s ? (fputs(s, out) < 0 || fputc('\n', out) < 0 ? DYN_EIO : 0) : DYN_ENOMEM;
   free(s);
@@ -267,7 +292,10 @@ int cli_sensitivity_tables(const sim_machine *m, sim_sens_opts *o, int use_cache
   dyn_err err;
   dyn_err_clear(&err);
   if (isatty(2)) o->progress = progress;
-  int rc = io_sensitivity_cached(m, o, use_cache ? cache_dir(dir, sizeof dir) : NULL, t, NULL, &err);
+  last_run.t0 = now_s();
+  int rc = io_sensitivity_cached(m, o, use_cache ? cache_dir(dir, sizeof dir) : NULL, t, &last_run.from_cache, &err);
+  last_run.wall_s = now_s() - last_run.t0;
+  last_run.simulations = rc || last_run.from_cache ? 0 : t->nrows + 1;
   return rc ? cli_fail(&err) : 0;
 }
 
