@@ -207,8 +207,10 @@ class iteration_hook : public ceres::IterationCallback {
       : p_(p), o_(o), x_(x), held_(held), hand_over_(hand_over) {}
   ceres::CallbackReturnType operator()(const ceres::IterationSummary &s) override {
     if (o_->on_iteration) o_->on_iteration(o_->on_iteration_user, s.iteration, s.cost, s.cumulative_time_in_seconds);
-    if (o_->cost_change_stop > 0 && s.iteration > 0 && s.step_is_successful && s.cost_change < o_->cost_change_stop)
+    if (o_->cost_change_stop > 0 && s.iteration > 0 && s.step_is_successful && s.cost_change < o_->cost_change_stop) {
+      small_change = s.cost_change;
       return ceres::SOLVER_TERMINATE_SUCCESSFULLY;
+    }
     if (hand_over_ && s.step_is_successful) {
       std::vector<int> now = on_bound();
       bool again = !now.empty() && now == last_;
@@ -221,6 +223,7 @@ class iteration_hook : public ceres::IterationCallback {
     return ceres::SOLVER_CONTINUE;
   }
   bool handed_over = false;
+  double small_change = -1; // >= 0: stopped by cost_change_stop after a step of this change
 
  private:
   // The free parameters on a bound at the current x (updated every iteration).
@@ -297,6 +300,14 @@ solve_result run_solve(ident_lsq *p, const ident_lsq_opts *o, double *x, const s
   r.handed_over = hook.handed_over;
   r.status = ceres::TerminationTypeToString(sum.termination_type);
   r.message = sum.message;
+  char text[160];
+  if (hook.small_change >= 0) {
+    std::snprintf(text, sizeof text, "Cost change %.3g < %.3g after a successful step.", hook.small_change,
+                  o->cost_change_stop);
+    r.message = text;
+  } else if (hook.handed_over) {
+    r.message = "The same bounds active after two successful steps: handed over to the bound re-solve.";
+  }
   r.iterations = sum.num_successful_steps + sum.num_unsuccessful_steps;
   r.initial_cost = sum.initial_cost;
   r.final_cost = sum.final_cost;
