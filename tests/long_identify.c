@@ -97,7 +97,9 @@ static void test_servo_faults(void **state) {
   if (!rc.converged) fail_msg("ceres did not converge: %s", rc.status_text);
   if (!ri.converged) fail_msg("ipopt did not converge: %s", ri.status_text);
   assert_int_equal(ri.solver_code, DYN_OK);
-  assert_true(ri.iterations <= 25);
+  /* 22 iterations on all 7 unknowns, 33 on the 6 the screening keeps (Z.kv held): the interior
+   * point path changes with the problem; the guard is against the hundreds of a quasi-Newton Hessian */
+  assert_true(ri.iterations <= 40);
   for (int j = 0; j < s.n; j++) {
     double d = fabs(rc.est[j].p - ri.est[j].p), u = fmax(rc.est[j].p_std, ri.est[j].p_std);
     char msg[96];
