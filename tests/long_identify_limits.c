@@ -1,10 +1,14 @@
-/* Blind identification of an axis limit (docs/identify.md, "The speed loop
- * and the limits"): machine B (unequal X/Y Kv, where the path speed acts at
- * first order) with its A jerk limit MD32431 30 % low, cut from its part
- * program with 1 um noise. The identification must recover the A jerk limit
- * within 10 % and flag it identifiable, and it must flag the A acceleration
- * limit and the A speed loop not identifiable: on this piece their zone
- * rows stay below 0.2 um (docs/sensitivity.md), so the data cannot tell. */
+/* Blind identification of the axis limits and the speed loop (docs/identify.md,
+ * "The speed loop and the limits"), each cut from its part program with
+ * 1 um noise and identified on A's jerk, acceleration, speed loop and
+ * backlash:
+ *   - machine B (unequal X/Y Kv, where the path speed acts at first order)
+ *     with its A jerk limit MD32431 30 % low: recovered within 10 % and
+ *     flagged identifiable; the A acceleration limit and speed loop flagged
+ *     not identifiable (their zone rows stay below 0.2 um there,
+ *     docs/sensitivity.md);
+ *   - machine-b-fast with the A acceleration limit MD32300 30 % low, and
+ *     with the A speed loop 30 % weak: each recovered within 10 % and 3 std. */
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -16,13 +20,17 @@
 #include "dynacc/io/case.h"
 #include "dynacc/sim/simulate.h"
 
-static void test_a_jerk(void **state) {
-  (void)state;
+/* One blind case: the machine of case with the faults (--set syntax, NULL
+ * ended) measured with 1 um noise (seed 11), identified on params with the
+ * noise given. r and s are filled. */
+static void blind(const char *case_path, const char *const *faults, const char *params, ident_set *s,
+                  ident_result *r) {
   sim_machine nom, truth;
   dyn_err err;
-  if (io_case_load(tu_src("cases/machine-b.yaml"), &nom, &err)) fail_msg("%s", err.msg);
+  if (io_case_load(tu_src(case_path), &nom, &err)) fail_msg("%s", err.msg);
   truth = nom;
-  if (io_case_apply_set(&truth, "A.jerk*=0.7", &err)) fail_msg("%s", err.msg);
+  for (int i = 0; faults[i]; i++)
+    if (io_case_apply_set(&truth, faults[i], &err)) fail_msg("%s", err.msg);
   sim_run_opts ro;
   sim_run_opts_init(&ro);
   ro.noise = 1e-6;
@@ -36,44 +44,100 @@ static void test_a_jerk(void **state) {
   ms.present = malloc((size_t)ms.npts);
   memcpy(ms.dev, sr.dev, (size_t)ms.npts * sizeof *ms.dev);
   memset(ms.present, 1, (size_t)ms.npts);
-  ident_set s;
-  assert_int_equal(ident_set_build(&nom, "A.jerk,A.accel,A.vel_loop,A.backlash", 0, &s, &err), 0);
+  assert_int_equal(ident_set_build(&nom, params, 0, s, &err), 0);
   ident_model *mod = NULL;
-  if (ident_model_create(&nom, &s, &sr.piece, &ms, NULL, &mod, &err)) fail_msg("%s", err.msg);
+  if (ident_model_create(&nom, s, &sr.piece, &ms, NULL, &mod, &err)) fail_msg("%s", err.msg);
   ident_opts o;
   ident_opts_init(&o);
   o.noise = 1e-6;
-  ident_result r;
-  if (ident_solve(mod, &o, &r, &err)) fail_msg("%s", err.msg);
-  printf("ceres: %s, %d iterations, %ld simulations, %.1f s, rms %.3f um\n", r.status_text, r.iterations, r.evals,
-         r.wall_time_s, r.rms_um);
-  int jerk = -1, accel = -1, vel = -1, back = -1;
-  for (int j = 0; j < s.n; j++) {
+  if (ident_solve(mod, &o, r, &err)) fail_msg("%s", err.msg);
+  printf("%s with", case_path);
+  for (int i = 0; faults[i]; i++) printf(" %s", faults[i]);
+  printf(": %s, %d iterations, %ld simulations, %.1f s, rms %.3f um\n", r->status_text, r->iterations, r->evals,
+         r->wall_time_s, r->rms_um);
+  for (int j = 0; j < s->n; j++) {
     char label[64];
-    ident_unknown_label(&s.u[j], label, sizeof label);
-    printf("  %-14s value %10.5g std %9.3g %s\n", label, r.est[j].value, r.est[j].std,
-           r.est[j].identifiable ? "identifiable" : "not identifiable");
-    if (!strcmp(label, "A.jerk")) jerk = j;
-    if (!strcmp(label, "A.accel")) accel = j;
-    if (!strcmp(label, "A.vel_loop")) vel = j;
-    if (!strcmp(label, "A.backlash")) back = j;
+    ident_unknown_label(&s->u[j], label, sizeof label);
+    printf("  %-14s value %10.5g std %9.3g %s%s\n", label, r->est[j].value, r->est[j].std,
+           r->est[j].identifiable ? "identifiable" : "not identifiable", r->est[j].held.reason ? " (held)" : "");
   }
-  assert_true(jerk >= 0 && accel >= 0 && vel >= 0 && back >= 0);
-  assert_true(r.converged);
-  /* values in the edge units of the unknowns: jerk rev/s^3, truth 3 x 0.7 */
-  assert_close(r.est[jerk].value, 3.0 * 0.7, 0, 0.10, "A jerk within 10 %");
-  assert_true(fabs(r.est[jerk].value - 2.1) < 3 * r.est[jerk].std);
-  assert_true(r.est[jerk].identifiable);
-  assert_false(r.est[accel].identifiable);
-  assert_false(r.est[vel].identifiable);
-  assert_true(r.est[back].identifiable);
-  ident_result_free(&r);
   ident_model_free(&mod);
   sim_meas_free(&ms);
   sim_result_free(&sr);
 }
 
+static int find(const ident_set *s, const char *label) {
+  for (int j = 0; j < s->n; j++) {
+    char l[64];
+    ident_unknown_label(&s->u[j], l, sizeof l);
+    if (!strcmp(l, label)) return j;
+  }
+  fail_msg("unknown %s not in the set", label);
+  return -1;
+}
+
+/* Recovered within 10 % and 3 std of the truth, and flagged identifiable. */
+static void recovered(const ident_result *r, int j, double truth, const char *what) {
+  char msg[128];
+  snprintf(msg, sizeof msg, "%s within 10 %%", what);
+  assert_close(r->est[j].value, truth, 0, 0.10, msg);
+  if (!(fabs(r->est[j].value - truth) < 3 * r->est[j].std))
+    fail_msg("%s: %g is %.1f std from the truth %g", what, r->est[j].value, fabs(r->est[j].value - truth) / r->est[j].std,
+             truth);
+  assert_true(r->est[j].identifiable);
+}
+
+static void test_a_jerk(void **state) {
+  (void)state;
+  const char *faults[] = {"A.jerk*=0.7", NULL};
+  ident_set s;
+  ident_result r;
+  blind("cases/machine-b.yaml", faults, "A.jerk,A.accel,A.vel_loop,A.backlash", &s, &r);
+  assert_true(r.converged);
+  recovered(&r, find(&s, "A.jerk"), 3.0 * 0.7, "A jerk (rev/s^3)");
+  assert_false(r.est[find(&s, "A.accel")].identifiable);
+  assert_false(r.est[find(&s, "A.vel_loop")].identifiable);
+  assert_true(r.est[find(&s, "A.backlash")].identifiable);
+  ident_result_free(&r);
+}
+
+/* machine-b-fast (3000 mm/min, BRISK, CTOL 1 um: where the rotary axes'
+ * acceleration limits act, docs/sensitivity.md): the A acceleration limit
+ * 30 % low is recovered; the jerk limit, which BRISK does not use, is held
+ * by the screening as having no effect. */
+static void test_a_accel(void **state) {
+  (void)state;
+  const char *faults[] = {"A.accel*=0.7", NULL};
+  ident_set s;
+  ident_result r;
+  blind("cases/machine-b-fast.yaml", faults, "A.jerk,A.accel,A.vel_loop,A.backlash", &s, &r);
+  assert_true(r.converged);
+  recovered(&r, find(&s, "A.accel"), 0.3 * 0.7, "A accel (rev/s^2)");
+  assert_int_equal(r.est[find(&s, "A.jerk")].held.reason, IDENT_HELD_NO_EFFECT);
+  /* the healthy speed loop stays within 3 std of its nominal (seeds 11-14 gave -2.3, -0.1, -0.8 and
+   * -0.8 std: a bias toward a weaker loop that docs/identify.md sec. 11 reports) */
+  int v = find(&s, "A.vel_loop");
+  assert_true(fabs(r.est[v].value - 0.9) < 3 * r.est[v].std);
+  ident_result_free(&r);
+}
+
+/* The same case with the A speed loop 30 % weak (Kvp x 0.7, Ti x 1.3: the
+ * vel_loop unknown at p = -0.3) is recovered in Kvp. */
+static void test_a_speed_loop(void **state) {
+  (void)state;
+  const char *faults[] = {"A.kvp*=0.7", "A.ti_ms*=1.3", NULL};
+  ident_set s;
+  ident_result r;
+  blind("cases/machine-b-fast.yaml", faults, "A.jerk,A.accel,A.vel_loop,A.backlash", &s, &r);
+  assert_true(r.converged);
+  recovered(&r, find(&s, "A.vel_loop"), 0.9 * 0.7, "A speed loop Kvp (N m s/rad)");
+  int a = find(&s, "A.accel");
+  assert_true(fabs(r.est[a].value - 0.3) < 3 * r.est[a].std);
+  ident_result_free(&r);
+}
+
 int main(void) {
-  const struct CMUnitTest tests[] = {cmocka_unit_test(test_a_jerk)};
+  const struct CMUnitTest tests[] = {cmocka_unit_test(test_a_jerk), cmocka_unit_test(test_a_accel),
+                                     cmocka_unit_test(test_a_speed_loop)};
   return cmocka_run_group_tests(tests, NULL, NULL);
 }
