@@ -216,10 +216,13 @@ int ident_model_restrict(ident_model *mod, const unsigned char *keep, dyn_err *e
 /* An unknown is held at its nominal value before the solve when its
  * posterior std at the start, in the linearised problem with every prior,
  * exceeds IDENT_SCREEN_RATIO times its prior: the piece tells almost
- * nothing about it (docs/identify.md, "Screening"). Above the identifiable
+ * nothing about it (docs/identify.md sec. 7a). Far above the identifiable
  * rule's 0.5, so that an unknown that would be flagged identifiable is never
- * held, except through non-linearity between the start and the solution. */
-#define IDENT_SCREEN_RATIO 0.9
+ * held, except through non-linearity between the start and the solution;
+ * 0.99 rather than 0.9 because several unknowns held together shift the
+ * free ones they are correlated with (by up to 0.6 std at 0.9 on the blind
+ * case, within 0.1 std at 0.99). */
+#define IDENT_SCREEN_RATIO 0.99
 
 /* Ceres stops (converged) when a successful step lowers the cost 1/2 |r|^2
  * (whitened, priors included) by less than this: the minimum is then
