@@ -29,11 +29,7 @@ static const char usage[] =
     "  --no-ce-start     start from the nominal machine only (no CE ranking start)\n"
     "  --no-cache        recompute the sensitivity tables of the CE start\n"
     "  --threads N       threads of the finite-difference Jacobian (default: all)\n"
-    "  --max-iterations N  solver iterations (default 50); at the limit: exit 8, not converged\n"
-    "  --no-screen       iterate on every unknown (default: hold those the piece tells almost\n"
-    "                    nothing about at their nominal values, listed as held)\n"
-    "  --time-limit S    stop the identification after S seconds at the best point found:\n"
-    "                    exit 8, not converged (default: no limit)\n";
+    CLI_PIPE_HELP_SOLVE;
 
 /* ---- output ------------------------------------------------------------------ */
 

@@ -38,13 +38,7 @@ static const char usage[] =
     "  --no-ce-start     start the identification from the nominal machine only\n"
     "  --no-cache        recompute the sensitivity tables\n"
     "  --threads N       threads of the finite-difference Jacobian (default: all)\n"
-    "  --max-iterations N  solver iterations (default 50); at the limit: exit 8, not converged\n"
-    "  --no-screen       iterate on every unknown (default: hold those the piece tells almost\n"
-    "                    nothing about at their nominal values)\n"
-    "  --from FILE       take the identification from a saved identify --json result (same case,\n"
-    "                    --set and measurement; checked) instead of identifying again\n"
-    "  --time-limit S    stop the identification after S seconds at the best point found:\n"
-    "                    exit 8, not converged (default: no limit)\n";
+    CLI_PIPE_HELP_SOLVE CLI_PIPE_HELP_FROM;
 
 /* The last component of path (the picture's title must fit its width; the page names the full path). */
 static const char *base_name(const char *path) {

@@ -26,6 +26,17 @@ enum {
   CLI_PIPE_OUT = 1u << 5,     /* --out DIR */
 };
 
+/* The help lines of the solve options identify, tune and report share. */
+#define CLI_PIPE_HELP_SOLVE                                                                            \
+  "  --max-iterations N  solver iterations (default 50); at the limit: exit 8, not converged\n"        \
+  "  --no-screen       iterate on every unknown (default: hold those the piece tells almost\n"         \
+  "                    nothing about at their nominal values, listed as held)\n"                       \
+  "  --time-limit S    stop the identification after S seconds at the best point found:\n"            \
+  "                    exit 8, not converged (default: no limit)\n"
+#define CLI_PIPE_HELP_FROM                                                                             \
+  "  --from FILE       take the identification from a saved identify --json result (same case,\n"     \
+  "                    --set and measurement; checked) instead of identifying again\n"
+
 typedef struct cli_pipe_args {
   cli_machine_args margs;
   const char *meas;           /* the measurement (positional) */
