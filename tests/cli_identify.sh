@@ -28,6 +28,8 @@ check "tune --from" expect_exit 0 "$bin" tune "$tmp/x.csv" --from "$tmp/id.json"
 cp "$tmp/out" "$tmp/tune_from.txt"
 check "tune identifying again" expect_exit 0 "$bin" tune "$tmp/x.csv" --params X.kv,Y.kv --no-nuisance
 check "tune --from proposes the same" cmp "$tmp/out" "$tmp/tune_from.txt"
+check "report --from" expect_exit 0 "$bin" report "$tmp/x.csv" --from "$tmp/id.json" --out "$tmp/rep"
+check "report --from page" grep -q "X.kv" "$tmp/rep/report.html"
 check "--from another case exits 3" expect_exit 3 "$bin" tune "$tmp/x.csv" --from "$tmp/id.json" --set X.kv=2.6
 check "--from another case message" grep -q "id.json: case_key .* give the same case and --set" "$tmp/err"
 check "simulate another piece" expect_exit 0 "$bin" simulate --noise-um 1 --seed 9 --out "$tmp/y.csv"
