@@ -43,6 +43,13 @@ echo '{"parameters": [' > "$tmp/trunc.json"
 check "--from not JSON exits 3" expect_exit 3 "$bin" report "$tmp/x.csv" --from "$tmp/trunc.json" --out "$tmp/rep"
 check "--from not JSON message" grep -q "trunc.json: is not JSON" "$tmp/err"
 
+# same bits with 1 and 2 threads, with the nuisance (whose columns reuse the kept motion)
+check "1 thread" expect_exit 0 "$bin" identify "$tmp/x.csv" --params X.kv,Y.kv --threads 1 --json
+jq 'del(.run)' "$tmp/out" > "$tmp/t1.json"
+check "2 threads" expect_exit 0 "$bin" identify "$tmp/x.csv" --params X.kv,Y.kv --threads 2 --json
+jq 'del(.run)' "$tmp/out" > "$tmp/t2.json"
+check "same result for any thread count" cmp "$tmp/t1.json" "$tmp/t2.json"
+
 # the time limit: stops at the best point, exit 8, TIME_LIMIT, the estimate printed
 check "time limit exits 8" expect_exit 8 "$bin" identify "$tmp/x.csv" --params X.kv,Y.kv,A.kv,B.kv --no-ce-start \
   --time-limit 0.5 --json
