@@ -12,6 +12,7 @@
 #include "dynacc/eval/input.h"
 #include "dynacc/ident/lsq.h"
 #include "dynacc/ident/nlp.h"
+#include "ident_chol_impl.h"
 
 void ident_opts_init(ident_opts *o) {
   memset(o, 0, sizeof *o);
@@ -206,6 +207,47 @@ static int data_rms(ident_model *mod, const double *x, double *rms) {
   return rc;
 }
 
+/* ---- is a re-solve needed? ------------------------------------------------ */
+
+/* The Gauss-Newton decrement g^T H^-1 g at x of the problem with priors
+ * (H = J^T J, g = J^T r over the unknowns not on a bound): twice the cost
+ * decrease a Newton step would bring. From the model's cached residual and
+ * Jacobian when x is where they were last computed (no simulation); *d2 is
+ * HUGE_VAL when they are not cached there or H is singular, so that the
+ * caller solves. */
+static int newton_decrement(ident_model *mod, const ident_set *s, const double *x, double *d2, dyn_err *err) {
+  int n = s->n, mr = ident_model_m(mod) + ident_model_ncoupled(mod) + n, k = 0, idx[IDENT_MAX_UNKNOWNS];
+  *d2 = HUGE_VAL;
+  long before = ident_model_evals(mod);
+  double *r = malloc((size_t)mr * sizeof *r), *J = malloc((size_t)mr * n * sizeof *J);
+  double H[IDENT_MAX_UNKNOWNS * IDENT_MAX_UNKNOWNS], g[IDENT_MAX_UNKNOWNS], y[IDENT_MAX_UNKNOWNS];
+  int rc = !r || !J ? dyn_err_set(err, DYN_ENOMEM, "identify: out of memory") : DYN_OK;
+  if (!rc && (ident_model_residual_prior(mod, x, r) || ident_model_jacobian_prior(mod, x, J)))
+    rc = dyn_err_set(err, DYN_ESOLVER, "identify: residual at the solution: %s", ident_model_last_error(mod)->msg);
+  for (int j = 0; !rc && j < n; j++) {
+    double tol = 1e-9 * fmax(1, fmax(fabs(s->u[j].lo), fabs(s->u[j].hi)));
+    if (x[j] > s->u[j].lo + tol && x[j] < s->u[j].hi - tol) idx[k++] = j;
+  }
+  for (int a = 0; !rc && a < k; a++) {
+    g[a] = 0;
+    for (int i = 0; i < mr; i++) g[a] += J[(size_t)i * n + idx[a]] * r[i];
+    for (int b = 0; b <= a; b++) {
+      double h = 0;
+      for (int i = 0; i < mr; i++) h += J[(size_t)i * n + idx[a]] * J[(size_t)i * n + idx[b]];
+      H[a * k + b] = H[b * k + a] = h;
+    }
+  }
+  if (!rc && ident_model_evals(mod) == before && k > 0 && !ident_chol(H, k, NULL)) {
+    ident_chol_lsolve(H, k, g, y);
+    double d = 0;
+    for (int a = 0; a < k; a++) d += y[a] * y[a];
+    *d2 = d;
+  }
+  free(r);
+  free(J);
+  return rc;
+}
+
 /* ---- covariance and the result ------------------------------------------- */
 
 /* Posterior covariance (data + priors, whitened: sigma2 = 1) and the
@@ -352,8 +394,12 @@ static int solve_kept(ident_model *mod, const ident_opts *o, const double *start
     if ((rc = data_rms(mod, x, &rms))) return dyn_err_set(err, rc, "identify: residual at the solution");
     ident_model_set_sigma(mod, fmax(o->noise_floor, rms));
     r->sigma_estimated = 1;
+    double d2 = HUGE_VAL;
+    if (o->solver == IDENT_SOLVER_CERES && (rc = newton_decrement(mod, s, x, &d2, err))) return rc;
     if (stopped || time_left(c) < 0) c->skipped = 1;
-    else {
+    else if (d2 < 2 * IDENT_COST_CHANGE_STOP) {
+      /* the new weighting moves the minimum by less than the solve's own stop (docs/identify.md sec. 7b) */
+    } else {
       c->phase = "solve with the estimated sigma";
       c->solves_left = 0;
       solve_one(mod, s, o, x, &best, c, err);

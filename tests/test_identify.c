@@ -310,7 +310,17 @@ static void test_linear_sigma_estimated(void **state) {
   double sigma = sqrt(ss / np);
   assert_true(r.sigma_estimated);
   assert_close(r.sigma, sigma, 0, 1e-6, "estimated sigma = RMS misfit of the 1 um solve");
-  check_ridge(c, &r, sigma, 1e-5, "ceres, sigma estimated"); /* 1e-4 std: ftol stop */
+  /* both solves stop when a step no longer matters, and the re-solve at the new sigma is left out
+   * when its Newton decrement is below 2e-3 (docs/identify.md sec. 7b): each estimate is then within
+   * a tenth of its std of the closed form; the std and the correlation as before */
+  double x2[NP], C2[NP][NP];
+  ridge(&c->L, &c->s, c->y, c->present, sigma, x2, C2);
+  for (int j = 0; j < NP; j++) {
+    char msg[96];
+    snprintf(msg, sizeof msg, "sigma estimated: p[%d] within 0.1 std of the closed form", j);
+    assert_close(r.est[j].p, x2[j], 0.1 * sqrt(C2[j][j]), 0, msg);
+  }
+  check_ridge(c, &r, sigma, INFINITY, "ceres, sigma estimated");
   ident_result_free(&r);
   sim_piece_free(&c->pc);
   free(c);
