@@ -60,7 +60,7 @@ void cli_progress_iteration(void *user, const ident_progress_info *in) {
 void cli_progress_evals(void *ctx, const char *stage, int evals) {
   cli_progress *p = ctx;
   if (p->phase) return; /* the iteration line says more */
-  fprintf(stderr, "\r\033[K%s: screening the unknowns at the start, %d simulations (%s)", p->label, evals, stage);
+  fprintf(stderr, "\r\033[K%s: screening the unknowns and evaluating the starts, %d simulations (%s)", p->label, evals, stage);
   fflush(stderr);
   p->shown = 1;
 }
