@@ -82,6 +82,15 @@ typedef struct solve_ctx {
 } solve_ctx;
 
 /* Seconds the next solve may take: 0 = no limit, < 0 = none left. */
+static double time_left(const solve_ctx *c);
+
+/* The solver's own limit: 0 = none; a limit already reached is a tiny one
+ * (the solver then stops at its start), never "none". */
+static double solver_time_limit(const solve_ctx *c) {
+  double left = time_left(c);
+  return left < 0 ? 1e-6 : left;
+}
+
 static double time_left(const solve_ctx *c) {
   if (!(c->o->time_limit_s > 0)) return 0;
   double left = c->o->time_limit_s - (now_s() - c->t0);
@@ -127,7 +136,7 @@ static void solve_ceres(ident_model *mod, const ident_set *s, const ident_opts *
   lo_opts.gradient_tolerance = 1e-8;
   lo_opts.parameter_tolerance = 1e-7;
   lo_opts.cost_change_stop = IDENT_COST_CHANGE_STOP;
-  lo_opts.max_time_s = fmax(0, time_left(c));
+  lo_opts.max_time_s = solver_time_limit(c);
   if (o->on_iteration) lo_opts.on_iteration = on_iteration, lo_opts.on_iteration_user = c;
   ident_lsq_summary sum;
   memset(&sum, 0, sizeof sum);
@@ -165,7 +174,7 @@ static void solve_ipopt(ident_model *mod, const ident_set *s, const ident_opts *
   ident_nlp_opts_init(&no);
   no.tol = 1e-6;
   no.max_iter = o->max_iterations;
-  no.max_time_s = fmax(0, time_left(c));
+  no.max_time_s = solver_time_limit(c);
   if (o->on_iteration) no.on_iteration = on_iteration, no.on_iteration_user = c;
   ident_nlp_result res;
   memset(&res, 0, sizeof res);
