@@ -221,9 +221,9 @@ static int data_rms(ident_model *mod, const double *x, double *rms) {
 /* The Gauss-Newton decrement g^T H^-1 g at x of the problem with priors
  * (H = J^T J, g = J^T r over the unknowns not on a bound): twice the cost
  * decrease a Newton step would bring. From the model's cached residual and
- * Jacobian when x is where they were last computed (no simulation); *d2 is
- * HUGE_VAL when they are not cached there or H is singular, so that the
- * caller solves. */
+ * Jacobian when x is where they were last computed (no simulation); when
+ * they are not, they are computed here (the re-solve then starts from them)
+ * and *d2 is HUGE_VAL, as when H is singular, so that the caller solves. */
 static int newton_decrement(ident_model *mod, const ident_set *s, const double *x, double *d2, dyn_err *err) {
   int n = s->n, mr = ident_model_m(mod) + ident_model_ncoupled(mod) + n, k = 0, idx[IDENT_MAX_UNKNOWNS];
   *d2 = HUGE_VAL;
