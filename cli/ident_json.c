@@ -2,13 +2,13 @@
 #include "ident_json.h"
 
 #include <math.h>
-#include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
 #include "dynacc/sim/simulate.h"
 #include "dynacc/sim/studies/sensitivity.h"
+#include "dynacc/util/fnv.h"
 #include "dynacc/util/readfile.h"
 #include "pipeline.h"
 
@@ -26,18 +26,13 @@ static void case_key(const sim_machine *m, char key[17]) {
 /* FNV-1a over the plan size, the present mask and the measured deviations'
  * bits: equal for the same points read from the same values. */
 static void meas_digest(const sim_meas *ms, char out[17]) {
-  uint64_t h = 1469598103934665603ull;
-  const unsigned char *b;
-#define FNV(ptr, size)                                                   \
-  for (b = (const unsigned char *)(ptr); b < (const unsigned char *)(ptr) + (size); b++) \
-  h = (h ^ *b) * 1099511628211ull
-  FNV(&ms->npts, sizeof ms->npts);
+  unsigned long long h = DYN_FNV1A_OFFSET;
+  dyn_fnv1a(&h, &ms->npts, sizeof ms->npts);
   for (int i = 0; i < ms->npts; i++) {
-    FNV(&ms->present[i], sizeof ms->present[i]);
-    if (ms->present[i]) FNV(&ms->dev[i], sizeof ms->dev[i]);
+    dyn_fnv1a(&h, &ms->present[i], sizeof ms->present[i]);
+    if (ms->present[i]) dyn_fnv1a(&h, &ms->dev[i], sizeof ms->dev[i]);
   }
-#undef FNV
-  snprintf(out, 17, "%016llx", (unsigned long long)h);
+  snprintf(out, 17, "%016llx", h);
 }
 
 static const char *held_name(int reason) {

@@ -6,25 +6,20 @@
 
 #include "dynacc/sim/simulate.h"
 #include "dynacc/sim/studies/sensitivity.h"
+#include "dynacc/util/fnv.h"
 #include "dynacc/version.h"
 
-/* FNV-1a, 64 bit */
-static void hash_bytes(unsigned long long *h, const void *data, size_t n) {
-  const unsigned char *p = data;
-  for (size_t i = 0; i < n; i++) *h = (*h ^ p[i]) * 1099511628211ULL;
-}
-
-static void hash_double(unsigned long long *h, double v) { hash_bytes(h, &v, sizeof v); }
+static void hash_double(unsigned long long *h, double v) { dyn_fnv1a(h, &v, sizeof v); }
 
 /* Every parameter a simulation's result depends on (a stage tag of
  * SIM_STAGES_SIMULATION): not the recorded-only or evaluation-only ones. */
 static void hash_machine(unsigned long long *h, const sim_machine *m) {
   for (const sim_param_desc *p = sim_param_table; p->name; p++) {
     if (!(p->stages & SIM_STAGES_SIMULATION)) continue;
-    hash_bytes(h, p->name, strlen(p->name));
+    dyn_fnv1a(h, p->name, strlen(p->name));
     if (p->type == SIM_PT_STRING) {
       const char *s = (const char *)m + p->offset;
-      hash_bytes(h, s, strlen(s));
+      dyn_fnv1a(h, s, strlen(s));
       continue;
     }
     int per_axis = sim_param_is_axis(p);
@@ -47,9 +42,9 @@ static void hash_plan(unsigned long long *h, const sim_machine *m, int piece) {
 }
 
 void sim_sens_key(const sim_machine *m, const sim_sens_opts *o, char key[17]) {
-  unsigned long long h = 14695981039346656037ULL;
-  hash_bytes(&h, SIM_MODEL_VERSION, strlen(SIM_MODEL_VERSION));
-  hash_bytes(&h, DYNACC_VERSION, strlen(DYNACC_VERSION));
+  unsigned long long h = DYN_FNV1A_OFFSET;
+  dyn_fnv1a(&h, SIM_MODEL_VERSION, strlen(SIM_MODEL_VERSION));
+  dyn_fnv1a(&h, DYNACC_VERSION, strlen(DYNACC_VERSION));
   hash_machine(&h, m);
   hash_plan(&h, m, o->piece);
   double opts[] = {o->piece, o->kv_change, o->vel_loop, o->accel_change, o->jerk_change, o->backlash,
