@@ -216,6 +216,13 @@ static int data_rms(ident_model *mod, const double *x, double *rms) {
   return rc;
 }
 
+/* -1 when p sits on u's lower bound, +1 on its upper, 0 inside (within 1e-9
+ * of the larger bound's size). */
+static int bound_side(const ident_unknown *u, double p) {
+  double tol = 1e-9 * fmax(1, fmax(fabs(u->lo), fabs(u->hi)));
+  return p <= u->lo + tol ? -1 : p >= u->hi - tol ? 1 : 0;
+}
+
 /* ---- is a re-solve needed? ------------------------------------------------ */
 
 /* The Gauss-Newton decrement g^T H^-1 g at x of the problem with priors
@@ -234,8 +241,7 @@ static int newton_decrement(ident_model *mod, const ident_set *s, const double *
   if (!rc && (ident_model_residual_prior(mod, x, r) || ident_model_jacobian_prior(mod, x, J)))
     rc = dyn_err_set(err, DYN_ESOLVER, "identify: residual at the solution: %s", ident_model_last_error(mod)->msg);
   for (int j = 0; !rc && j < n; j++) {
-    double tol = 1e-9 * fmax(1, fmax(fabs(s->u[j].lo), fabs(s->u[j].hi)));
-    if (x[j] > s->u[j].lo + tol && x[j] < s->u[j].hi - tol) idx[k++] = j;
+    if (!bound_side(&s->u[j], x[j])) idx[k++] = j;
   }
   for (int a = 0; !rc && a < k; a++) {
     g[a] = 0;
@@ -292,8 +298,7 @@ static void fill_estimates(const ident_set *s, const ident_opts *o, const double
     e->std = e->p_std * ident_unknown_edge_scale(u);
     e->undetermined = undet[j];
     e->identifiable = !undet[j] && e->p_std < o->identifiable_ratio * u->prior;
-    double tol = 1e-9 * fmax(1, fmax(fabs(u->lo), fabs(u->hi)));
-    e->at_bound = x[j] <= u->lo + tol ? -1 : x[j] >= u->hi - tol ? 1 : 0;
+    e->at_bound = bound_side(u, x[j]);
   }
   for (int i = 0; i < n; i++)
     for (int j = 0; j < n; j++) {
