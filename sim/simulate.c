@@ -540,7 +540,7 @@ static int motion_reusable(const sim_prepared *p, int own) {
 }
 
 /* Copies the kept motion of plan e for m into act (1), or 0 when none. */
-static int motion_get(sim_prepared *p, const plan *e, const sim_machine *m, sim_traj *act, dyn_err *err) {
+static int motion_get(sim_prepared *p, const plan *e, const sim_machine *m, sim_traj *act) {
   int found = 0, rc = DYN_OK;
   omp_set_lock(&p->mot_lock);
   for (int k = 0; k < SIM_PREPARED_MAX_MOTIONS && !found; k++) {
@@ -549,7 +549,7 @@ static int motion_get(sim_prepared *p, const plan *e, const sim_machine *m, sim_
     found = 1;
     p->motion_hits++;
     mo->used = ++p->clock;
-    for (int i = 0; i < mo->npass && !rc; i++) rc = sim_traj_copy(&act[i], &mo->act[i], err);
+    for (int i = 0; i < mo->npass && !rc; i++) rc = sim_traj_copy(&act[i], &mo->act[i], NULL);
   }
   omp_unset_lock(&p->mot_lock);
   if (rc) {
@@ -586,7 +586,7 @@ static int cut_passes(sim_prepared *p, const sim_machine *m, const plan *e, int 
   const sim_toolpath *tp = p->piece.kind == SIM_PIECE_CIRCLE ? &e->tp : &p->tp;
   int reuse = motion_reusable(p, own);
   sim_traj set[SIM_MAX_SURF] = {{0}}, act[SIM_MAX_SURF] = {{0}};
-  int kept = reuse && motion_get(p, e, m, act, err), rc = DYN_OK, i;
+  int kept = reuse && motion_get(p, e, m, act), rc = DYN_OK, i;
   for (i = 0; i < e->npass && !rc; i++) {
     if (!kept) rc = pass_motion(p, m, e, i, so, &set[i], &act[i], err);
     if (!rc) rc = cut_pass(m, &r->piece, &tp->pass[i], &act[i], r, err);
