@@ -428,26 +428,31 @@ int solve_impl(ident_lsq *p, const ident_lsq_opts *o, double *x, ident_lsq_summa
   for (int j = 0; j < p->n; j++)
     if (p->bound_state[j] != 0) held2.push_back(j);
   std::sort(held2.begin(), held2.end());
-  const double left = o->max_time_s > 0 ? o->max_time_s - seconds_since(t0) : 0;
+  // Seconds left of the limit (0: no limit, <= 0 with a limit: none left).
+  auto left = [&] { return o->max_time_s > 0 ? o->max_time_s - seconds_since(t0) : 0.0; };
+  auto take = [&](const solve_result &r, const std::vector<double> &xr) {
+    kept = r;
+    kept.initial_cost = r1.initial_cost;
+    xbest = xr;
+    fill_bound_state(p, xbest.data(), o->bound_tol);
+  };
+  const double left2 = left();
   if (o->bound_resolve && r1.termination != IDENT_LSQ_FAILURE && r1.termination != IDENT_LSQ_TIME_LIMIT &&
-      held2.size() > held.size() && static_cast<int>(held2.size()) < p->n && (o->max_time_s <= 0 || left > 0)) {
+      held2.size() > held.size() && static_cast<int>(held2.size()) < p->n && (o->max_time_s <= 0 || left2 > 0)) {
     std::vector<double> x2 = x1;
-    solve_result r2 = run_solve(p, o, x2.data(), held2, left);
+    solve_result r2 = run_solve(p, o, x2.data(), held2, left2);
     s->second_solve_run = 1;
     s->iterations += r2.iterations;
     if (r2.termination != IDENT_LSQ_FAILURE && r2.final_cost < r1.final_cost) {
       s->second_solve_kept = 1;
-      kept = r2;
-      kept.initial_cost = r1.initial_cost;
-      xbest = x2;
-      fill_bound_state(p, xbest.data(), o->bound_tol);
+      take(r2, x2);
     }
   }
   // A first solve handed over early is finished when the re-solve did not
   // take over; a kept re-solve whose held bounds the gradient would leave is
   // continued with them free. Either way the better result is kept.
   const bool kkt_wrong = s->second_solve_kept && count_kkt_wrong(p, xbest.data(), o) > 0;
-  const double left3 = o->max_time_s > 0 ? o->max_time_s - seconds_since(t0) : 0;
+  const double left3 = left();
   if (((r1.handed_over && !s->second_solve_kept) || kkt_wrong) && kept.termination != IDENT_LSQ_TIME_LIMIT &&
       (o->max_time_s <= 0 || left3 > 0)) {
     std::vector<double> x3 = xbest;
@@ -455,10 +460,7 @@ int solve_impl(ident_lsq *p, const ident_lsq_opts *o, double *x, ident_lsq_summa
     s->iterations += r3.iterations;
     if (r3.termination != IDENT_LSQ_FAILURE && (r3.final_cost < kept.final_cost || !s->second_solve_kept)) {
       s->second_solve_kept = 0;
-      kept = r3;
-      kept.initial_cost = r1.initial_cost;
-      xbest = x3;
-      fill_bound_state(p, xbest.data(), o->bound_tol);
+      take(r3, x3);
     }
   }
   std::copy(xbest.begin(), xbest.end(), x);
