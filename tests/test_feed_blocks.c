@@ -251,7 +251,7 @@ static void test_lookahead(void **state) {
   }
 }
 
-/* The S piece's program: every axis' backward differences within the
+/* The S piece's program, machine axes and TRAORI: every axis' backward differences within the
  * limits at every cycle, except near block ends: there acceleration within
  * amax MD32310 and jerk within jmax + 2 amax (MD32310 - 1) / dt + MD32432. */
 static void check_limits(const sim_machine *m, const sim_blocks *b, const sim_traj *t, int soft) {
@@ -288,19 +288,21 @@ static void test_s_piece_limits(void **state) {
   dyn_err err;
   sim_blocks_opts bo;
   sim_blocks_opts_init(&bo);
-  for (int soft = 0; soft <= 1; soft++)
-    for (int p = 0; p < tp.npass; p++) {
-      sim_blocks b;
-      if (sim_blocks_build(&m, &tp.pass[p], &bo, &b, &err)) fail_msg("blocks: %s", err.msg);
-      for (int k = 0; k < b.n; k++) b.b[k].ctol = bo.tol, b.b[k].otol = bo.otol;
-      m.proc.feed = 2000 / 6e4; /* fast enough that the limits bind */
-      sim_traj t = plan(&m, &b, soft);
-      check_limits(&m, &b, &t, soft);
-      assert_close(t.u[0], b.b[0].u, 0, 1e-15, "starts at the first block");
-      assert_close(t.u[t.n - 1], b.b[b.n - 1].u, 0, 1e-12, "ends at the last block");
-      sim_traj_free(&t);
-      sim_blocks_free(&b);
-    }
+  for (int traori = 0; traori <= 1; traori++)
+    for (int soft = 0; soft <= 1; soft++)
+      for (int p = 0; p < tp.npass; p++) {
+        sim_blocks b;
+        bo.interp = traori ? SIM_BLOCKS_TRAORI : SIM_BLOCKS_AXES; /* the axes on lines, or on TRAORI's curves */
+        if (sim_blocks_build(&m, &tp.pass[p], &bo, &b, &err)) fail_msg("blocks: %s", err.msg);
+        for (int k = 0; k < b.n; k++) b.b[k].ctol = bo.tol, b.b[k].otol = bo.otol;
+        m.proc.feed = 2000 / 6e4; /* fast enough that the limits bind */
+        sim_traj t = plan(&m, &b, soft);
+        check_limits(&m, &b, &t, soft);
+        assert_close(t.u[0], b.b[0].u, 0, 1e-15, "starts at the first block");
+        assert_close(t.u[t.n - 1], b.b[b.n - 1].u, 0, 1e-12, "ends at the last block");
+        sim_traj_free(&t);
+        sim_blocks_free(&b);
+      }
   tu_piece_free(&pc, &tp);
 }
 

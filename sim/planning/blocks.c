@@ -28,9 +28,9 @@ void sim_blocks_free(sim_blocks *b) {
   b->n = 0;
 }
 
-/* The pose at fraction s of the block from a to b, as the control interpolates it. */
-static void interp_pose(const sim_machine *m, int interp, const sim_block *a, const sim_block *b, double s,
-                        sim_vec3 *tip, sim_vec3 *axis) {
+/* The pose at fraction s of the block from a to b, as the control interpolates it (blocks.h). */
+void sim_blocks_pose(const sim_machine *m, int interp, const sim_block *a, const sim_block *b, double s,
+                     sim_vec3 *tip, sim_vec3 *axis) {
   if (interp == SIM_BLOCKS_AXES) {
     double q[SIM_NAXES];
     for (int i = 0; i < SIM_NAXES; i++) q[i] = a->q[i] + s * (b->q[i] - a->q[i]);
@@ -77,7 +77,7 @@ void sim_blocks_deviation(const sim_machine *m, const sim_path *p, int interp, c
   *dev = *odev = 0;
   for (int k = 1; k < nchk; k++) {
     sim_vec3 tip, axis;
-    interp_pose(m, interp, a, b, (double)k / nchk, &tip, &axis);
+    sim_blocks_pose(m, interp, a, b, (double)k / nchk, &tip, &axis);
     double best = INFINITY, t = 0;
     int seg = 0;
     for (int i = 0; i < nref; i++) {

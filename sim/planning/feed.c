@@ -37,10 +37,7 @@ static int check_limits(const sim_machine *m, double feed, double dt, dyn_err *e
  * starts at the first sample whose u changed (ik_from): the ones before it
  * have the same u and predecessors, hence bitwise the same positions. */
 static int samples_ik(feed_ws *w, dyn_err *err) {
-  if (w->blk) {
-    feed_blocks_samples(w);
-    return DYN_OK;
-  }
+  if (w->blk) return feed_blocks_samples(w, err);
   for (int k = w->ik_from; k < w->n_out; k++) {
     double *q = w->q_out + (size_t)k * SIM_NAXES;
     int rc = feed_point(w, w->u_out[k], k ? q - SIM_NAXES : NULL, q, NULL, NULL, err);
@@ -271,6 +268,7 @@ int sim_feed_plan_blocks(const sim_machine *m, const sim_blocks *b, double feed,
   memset(&w, 0, sizeof w);
   w.m = m;
   w.blk = b; /* w.path: the blocks' chord range, set with their table */
+  sim_kin_prepare(&m->kin, &w.kin);
   w.soft = soft;
   w.feed = feed;
   w.dt = dt;

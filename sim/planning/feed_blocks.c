@@ -16,6 +16,9 @@
  *   the look-ahead sees controller.lookahead_blocks blocks: the speed allows a
  *   stop at the end of the last block it sees;
  *   a block lasts at least one interpolation cycle (speed <= L_k / ipo_cycle).
+ * Under TRAORI the axes move on the inverse kinematics of the tool tip's line
+ * and the orientation's great circle instead: the same rules with the axes'
+ * tangents and curvature from feed_traori.c (g_at, g_max, g_curv).
  * Every bound is non-decreasing in every axis limit, so is the plan. */
 #include <float.h>
 #include <math.h>
@@ -45,21 +48,41 @@ static int block_geometry(feed_ws *w, double *rate, dyn_err *err) {
     rate[k] = b[k].feed > 0 ? b[k].feed : w->feed;
     w->vcap = dmax(w->vcap, rate[k]);
   }
-  return DYN_OK;
+  return w->blk->opts.interp == SIM_BLOCKS_TRAORI ? feed_traori_blocks(w, err) : DYN_OK;
 }
 
+/* dq/ds of axis ax at the start (end 0) or end (end 1) of block k; the
+ * largest |dq/ds| and |d2q/ds2| in it: the line's g, and no curvature, for
+ * machine-axis blocks. */
+static double g_at(const feed_ws *w, int k, int end, int ax) {
+  return w->tg ? feed_tg(w, k, end ? FEED_TG_END : FEED_TG_START)[ax] : G(k)[ax];
+}
+static double g_max(const feed_ws *w, int k, int ax) { return w->tg ? feed_tg(w, k, FEED_TG_MAX)[ax] : fabs(G(k)[ax]); }
+static double g_curv(const feed_ws *w, int k, int ax) { return w->tg ? feed_tg(w, k, FEED_TG_CURV)[ax] : 0.0; }
+
 /* Speed, acceleration and jerk limit of block k along s; the speed also
- * lets the interpolator spend at least one cycle in the block. */
+ * lets the interpolator spend at least one cycle in the block. Where the
+ * axes move on a curve (TRAORI), amax keeps what the curvature term q'' v^2
+ * needs at the block's programmed speed (at most FEED_SHARE_A of it, the
+ * speed then bounded so that q'' v^2 stays within that share); under SOFT
+ * the path acceleration keeps the cross term 3 q'' v a within a share of
+ * jmax, and the jerk keeps the whole of it (the axes' curvature inside a
+ * block is small: what the sum takes beyond jmax, the verification finds
+ * and the re-plan removes). Every bound is non-decreasing in the limits. */
 static void block_limits(const feed_ws *w, int k, double rate, double lim[3]) {
   lim[0] = dmin(rate, (w->s_end[k] - w->s_end[k - 1]) / w->dt);
   lim[1] = lim[2] = DBL_MAX;
   for (int ax = 0; ax < SIM_NAXES; ax++) {
     const sim_axis *a = &w->m->axis[ax];
-    double d = fabs(G(k)[ax]);
+    double d = g_max(w, k, ax), curv = g_curv(w, k, ax), amax = FEED_MARGIN_AJ * a->amax;
     if (!(d > 0)) continue;
+    double ra = dmin(FEED_SHARE_A * amax, curv * rate * rate); /* the curvature's share of amax */
     lim[0] = dmin(lim[0], FEED_MARGIN_V * a->vmax / d);
-    lim[1] = dmin(lim[1], FEED_MARGIN_AJ * a->amax / d);
+    lim[1] = dmin(lim[1], (amax - ra) / d);
     if (w->soft) lim[2] = dmin(lim[2], FEED_MARGIN_AJ * a->jmax / d);
+    if (!(curv > 0)) continue;
+    lim[0] = dmin(lim[0], sqrt(ra / curv));
+    if (w->soft) lim[1] = dmin(lim[1], FEED_SHARE_JC * FEED_MARGIN_AJ * a->jmax / (3 * curv * w->vcap));
   }
 }
 
@@ -68,7 +91,7 @@ static double kink_speed(const feed_ws *w, int k) {
   double v = DBL_MAX;
   for (int ax = 0; ax < SIM_NAXES; ax++) {
     const sim_axis *a = &w->m->axis[ax];
-    double jump = fabs(G(k + 1)[ax] - G(k)[ax]);
+    double jump = fabs(g_at(w, k + 1, 0, ax) - g_at(w, k, 1, ax));
     if (jump > 0) v = dmin(v, FEED_MARGIN_AJ * a->amax * (a->accel_ovl - 1) * w->dt / jump);
   }
   return v;
@@ -107,7 +130,9 @@ static void blend_limits(feed_ws *w, int k, double d) {
   double s0 = w->s_end[k] - d, s1 = w->s_end[k] + d;
   for (int ax = 0; ax < SIM_NAXES; ax++) {
     const sim_axis *a = &w->m->axis[ax];
-    double curv = fabs(G(k + 1)[ax] - G(k)[ax]) / (2 * d), gm = dmax(fabs(G(k)[ax]), fabs(G(k + 1)[ax]));
+    double curv = fabs(g_at(w, k + 1, 0, ax) - g_at(w, k, 1, ax)) / (2 * d) +
+                  dmax(g_curv(w, k, ax), g_curv(w, k + 1, ax));
+    double gm = dmax(g_max(w, k, ax), g_max(w, k + 1, ax));
     if (gm > 0) apply_span(w, w->alim, s0, s1, (1 - FEED_SHARE_A) * FEED_MARGIN_AJ * a->amax / gm);
     if (w->soft && gm > 0) apply_span(w, w->jlim, s0, s1, (1 - FEED_SHARE_JC) * FEED_MARGIN_AJ * a->jmax / gm);
     if (!(curv > 0)) continue;
@@ -243,21 +268,24 @@ static double fraction(const feed_ws *w, double s, int k) {
   return f < 0 ? 0 : (f > 1 ? 1 : f);
 }
 
-/* The block that holds chord position s, searching on from k. */
-static int block_of(const feed_ws *w, double s, int k) {
+int feed_blocks_block_of(const feed_ws *w, double s, int k) {
   int nb = w->blk->n;
   while (k < nb - 1 && s > w->s_end[k]) k++;
   while (k > 1 && s < w->s_end[k - 1]) k--;
   return k;
 }
 
+int feed_blocks_rounding_at(const feed_ws *w, double s, int k) {
+  if (k + 1 < w->blk->n && w->blend[k] > 0 && s > w->s_end[k] - w->blend[k]) return k;
+  if (k > 1 && w->blend[k - 1] > 0 && s < w->s_end[k - 1] + w->blend[k - 1]) return k - 1;
+  return 0;
+}
+
 /* Axis positions at chord position s in block k: on its line, or on the
  * parabolic rounding of the transition before or after it. */
 static void position(const feed_ws *w, double s, int k, double *q) {
   const sim_block *b = w->blk->b;
-  int j = -1;
-  if (k + 1 < w->blk->n && w->blend[k] > 0 && s > w->s_end[k] - w->blend[k]) j = k;
-  else if (k > 1 && w->blend[k - 1] > 0 && s < w->s_end[k - 1] + w->blend[k - 1]) j = k - 1;
+  int j = feed_blocks_rounding_at(w, s, k);
   if (j > 0) {
     double d = w->blend[j], x = s - (w->s_end[j] - d); /* 0 .. 2d */
     for (int ax = 0; ax < SIM_NAXES; ax++)
@@ -268,12 +296,19 @@ static void position(const feed_ws *w, double s, int k, double *q) {
   for (int ax = 0; ax < SIM_NAXES; ax++) q[ax] = b[k - 1].q[ax] + f * (b[k].q[ax] - b[k - 1].q[ax]);
 }
 
-void feed_blocks_samples(feed_ws *w) {
+int feed_blocks_samples(feed_ws *w, dyn_err *err) {
   int k = 1;
   for (int i = w->ik_from; i < w->n_out; i++) {
-    k = block_of(w, w->u_out[i], k);
-    position(w, w->u_out[i], k, w->q_out + (size_t)i * SIM_NAXES);
+    double *q = w->q_out + (size_t)i * SIM_NAXES;
+    k = feed_blocks_block_of(w, w->u_out[i], k);
+    if (!w->tg) {
+      position(w, w->u_out[i], k, q);
+      continue;
+    }
+    int rc = feed_traori_position(w, w->u_out[i], k, i ? q - SIM_NAXES : NULL, q, err);
+    if (rc) return rc;
   }
+  return DYN_OK;
 }
 
 int feed_blocks_events_in(const feed_ws *w, int k) {
@@ -295,7 +330,7 @@ void feed_blocks_path_u(feed_ws *w) {
   int k = 1;
   for (int i = 0; i < w->n_out; i++) {
     double s = w->u_out[i];
-    k = block_of(w, s, k);
+    k = feed_blocks_block_of(w, s, k);
     double f = fraction(w, s, k);
     w->u_out[i] = b[k - 1].u + f * (b[k].u - b[k - 1].u);
   }

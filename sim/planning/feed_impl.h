@@ -83,6 +83,8 @@ typedef struct feed_ws {
   double *ev_s;     /* n_ev positions (ascending) where the differences may exceed the limits: */
   int *ev_kind;     /*   FEED_EV_KINK (velocity jump) or FEED_EV_CURV (acceleration jump, MD32432) */
   int n_ev;
+  double *tg;       /* TRAORI blocks (NULL for machine-axis ones): nb x FEED_TG_N x SIM_NAXES, per unit chord
+                       of block k: dq/ds at its start and end, the largest |dq/ds| and |d2q/ds2| inside it */
   int soft;         /* 1: SOFT (jerk limited, smoothed), 0: BRISK */
   double vcap;      /* the largest programmed speed along u: bounds the filter reach */
 } feed_ws;
@@ -112,7 +114,11 @@ int feed_profile_sample(feed_ws *w, dyn_err *err);
  * (speed, acceleration, jerk per block, the velocity jump at every block
  * transition, the look-ahead), and the axis positions of the samples. */
 int feed_blocks_table(feed_ws *w, dyn_err *err);
-void feed_blocks_samples(feed_ws *w);
+int feed_blocks_samples(feed_ws *w, dyn_err *err);
+/* The block in which chord position s lies, searching on from block k. */
+int feed_blocks_block_of(const feed_ws *w, double s, int k);
+/* The transition j (k - 1 or k) whose rounding holds chord position s of block k, 0 for none. */
+int feed_blocks_rounding_at(const feed_ws *w, double s, int k);
 enum { FEED_EV_KINK = 1, FEED_EV_CURV = 2 };
 /* The kinds of transition events in the samples k-3..k (their backward differences span them), 0 none. */
 int feed_blocks_events_in(const feed_ws *w, int k);
@@ -120,6 +126,21 @@ int feed_blocks_events_in(const feed_ws *w, int k);
 void feed_blocks_path_u(feed_ws *w);
 /* Does the path stop at the end of block k (a G64 kink of an axis with MD32310 = 1: no velocity jump allowed)? */
 int feed_blocks_exact_stop(const sim_machine *m, const sim_blocks *b, int k);
+
+/* sim/planning/feed_traori.c: blocks under TRAORI, whose axes follow the
+ * inverse kinematics of the tool tip's line and the orientation's great
+ * circle (docs/feed-planning.md, "TRAORI blocks"). */
+enum { FEED_TG_START = 0, FEED_TG_END = 1, FEED_TG_MAX = 2, FEED_TG_CURV = 3, FEED_TG_N = 4 };
+#define FEED_TRAORI_NSUB 8 /* intervals per block on which the axes' derivatives are taken */
+static inline const double *feed_tg(const feed_ws *w, int k, int which) {
+  return w->tg + ((size_t)k * FEED_TG_N + (size_t)which) * SIM_NAXES;
+}
+/* Fills w->tg (allocates it) from the inverse kinematics of every block at FEED_TRAORI_NSUB + 1 points. */
+int feed_traori_blocks(feed_ws *w, dyn_err *err);
+/* The axes at chord position s of block k, or of the rounding of the transition before or after it: the tool
+ * tip on its line or parabola, the tool axis on its great circle or the rounding between two; then the inverse
+ * kinematics, continuing from q_prev (NULL: from the block's start). */
+int feed_traori_position(const feed_ws *w, double s, int k, const double *q_prev, double *q, dyn_err *err);
 
 /* sim/planning/feed_profile.c: the window of the block planning, chosen from
  * a fixed grid as the one that gives the shortest motion (each candidate's

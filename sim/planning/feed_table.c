@@ -220,7 +220,7 @@ void feed_table_limits(feed_ws *w) {
 void feed_ws_free(feed_ws *w) {
   double **all[] = {&w->q,  &w->tip, &w->d[0], &w->d[1], &w->d[2], &w->speed, &w->vlim, &w->alim,
                     &w->jlim, &w->vscale, &w->ascale, &w->vl, &w->al, &w->v, &w->scr1, &w->scr2,
-                    &w->s_trap, &w->u_out, &w->q_out, &w->s_end, &w->g, &w->blend, &w->ev_s};
+                    &w->s_trap, &w->u_out, &w->q_out, &w->s_end, &w->g, &w->blend, &w->ev_s, &w->tg};
   for (size_t i = 0; i < sizeof all / sizeof all[0]; i++) {
     free(*all[i]);
     *all[i] = NULL;

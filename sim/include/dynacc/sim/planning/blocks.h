@@ -66,6 +66,13 @@ int sim_blocks_build(const sim_machine *m, const sim_path *p, const sim_blocks_o
                      dyn_err *err);
 void sim_blocks_free(sim_blocks *b);
 
+/* The pose at fraction s of the block from a to b as the control
+ * interpolates it (interp: SIM_BLOCKS_AXES or SIM_BLOCKS_TRAORI): *tip (m)
+ * and the unit *axis. s outside 0 .. 1 extends the block: its line, and
+ * under TRAORI the great circle of its orientations. */
+void sim_blocks_pose(const sim_machine *m, int interp, const sim_block *a, const sim_block *b, double s,
+                     sim_vec3 *tip, sim_vec3 *axis);
+
 /* The deviation of one block from a to b of path p, checked on `nchk`
  * interpolated points against the path sampled at `nref` + 1 points (the
  * builder uses 16 and 24; nref at most 1024): *dev (m) and *odev (rad). For tests and for the
