@@ -144,8 +144,8 @@ static int block_fill(builder *w, const io_mpf_block *b, sim_block *s, const sim
   if (b->inverse_time) {
     s->feed = len * b->feed; /* G93: F = 1 / block time */
   } else {
-    s->feed = b->feed;       /* G94: taken at the tool tip */
-    if (!w->notice_g94++)
+    s->feed = b->feed;       /* G94: at the tool tip (under TRAORI the path is the tool tip's) */
+    if (!b->traori && !w->notice_g94++)
       add_notice(p, "%s:%d: G94: the feed of a machine-axis block is taken as the tool tip's speed (the post "
                  "programs G93 there; a control may refer a G94 feed to the linear axes' path)", w->name, b->line);
   }
@@ -173,9 +173,17 @@ static int build_pass(builder *w, run r, int k, const double *d, const sim_block
   if (l <= f)
     return fail_at(w, &g->b[r.j0 + f], "the program's pass %d has one block end on the piece's pass %d and no "
                    "block along it", k + 1, k + 1);
+  /* one interpolation for the pass, its blocks' (the first end is where the cut starts) */
+  const io_mpf_block *b1 = &g->b[r.j0 + f + 1];
+  for (int i = f + 2; i <= l; i++)
+    if (g->b[r.j0 + i].traori != b1->traori)
+      return fail_at(w, &g->b[r.j0 + i], "%s: the cut of pass %d changes from %s (line %d) to %s: the simulation "
+                     "interpolates a pass one way, TRAORI or machine axes", b1->traori ? "TRAFOOF" : "TRAORI", k + 1,
+                     b1->traori ? "TRAORI" : "machine axes", b1->line, b1->traori ? "machine axes" : "TRAORI");
   sim_blocks *b = &p->pass[k];
   int bad, rc = to_blocks(g, r.j0 + f, r.j0 + l, o, b, w->err);
   double dist;
+  if (!rc) b->opts.interp = b1->traori ? SIM_BLOCKS_TRAORI : SIM_BLOCKS_AXES;
   if (!rc) rc = sim_blocks_locate(path, b, p->allowed, &bad, &dist, w->err);
   if (rc) return rc;
   if (bad >= 0) /* cannot happen: every end was found on the pass above */
@@ -230,11 +238,6 @@ int io_mpf_passes_build(const io_mpf_program *g, const char *name, const sim_mac
   out->allowed = IO_MPF_ON_PATH * m->prog.chord_tol;
   out->soft = !m->prog.brisk;
   snprintf(out->name, sizeof out->name, "%s", w.name);
-  for (int j = 0; j < g->n; j++)
-    if (g->b[j].traori)
-      return fail_at(&w, &g->b[j], "TRAORI: the simulation plans machine-axis programs only (the planning of "
-                     "TRAORI programs is not modelled yet): write it with machine axes (post --format mpf "
-                     "without --traori)");
   run runs[SIM_MAX_SURF];
   int nrun, extra = find_runs(g, runs, tp->npass, &nrun);
   sim_blocks_opts o;

@@ -283,8 +283,9 @@ row "simulate --program: a block off the path" 3 'off\.mpf:59: N500: the tool ti
   "o.csv t.csv p.png" "$bin" "${SP[@]}" --program "$D/off.mpf"
 row "simulate --program: the cone's program on the S piece" 3 'cone\.mpf:[0-9]+: N[0-9]+: the tool tip is [0-9.]+ mm from the piece.s pass 1 \(allowed 0\.05 mm\): this program does not cut this piece' \
   "o.csv t.csv p.png" "$bin" "${SP[@]}" --program "$D/cone.mpf"
-row "simulate --program: TRAORI" 3 'tr\.mpf:15: N60: TRAORI: the simulation plans machine-axis programs only' \
-  "o.csv t.csv p.png" "$bin" "${SP[@]}" --program "$D/tr.mpf"
+sed -E 's/^(N500 G1 .*) A3=[-0-9.]+ B3=[-0-9.]+ C3=[-0-9.]+/\1 A3=0 B3=1 C3=0/' "$D/tr.mpf" > "$D/orient.mpf"
+row "simulate --program: TRAORI, an orientation out of reach" 3 'orient\.mpf:[0-9]+: A3/B3/C3: the machine cannot reach this pose' \
+  "o.csv t.csv p.png" "$bin" "${SP[@]}" --program "$D/orient.mpf"
 row "simulate --program --piece circle" 2 '--program: the circle is a circular interpolation' "o.csv t.csv p.png" \
   "$bin" "${SP[@]}" --program "$D/s.mpf" --piece circle
 row "simulate --program --feed" 2 "--feed: with --program the program's F words set the feed" "o.csv t.csv p.png" \

@@ -70,9 +70,16 @@ check "unknown word in the program exits 3" expect_exit 3 "$bin" simulate --prog
 check "unknown word: FILE:LINE: WORD" grep -qF "g2.mpf:59: G2: not in the subset" "$tmp/err"
 check "unknown word: nothing written" bash -c "! ls '$tmp'/g2.csv* >/dev/null 2>&1"
 check "post --format mpf --traori" expect_exit 0 "$bin" post --format mpf --traori --out "$tmp/tr.mpf"
-check "TRAORI program exits 3" expect_exit 3 "$bin" simulate --program "$tmp/tr.mpf" --out "$tmp/tr.csv"
-check "TRAORI: the message" grep -qF "TRAORI: the simulation plans machine-axis programs only" "$tmp/err"
-check "TRAORI: nothing written" bash -c "! ls '$tmp'/tr.csv* >/dev/null 2>&1"
+check "TRAORI program" expect_exit 0 "$bin" simulate --program "$tmp/tr.mpf" --out "$tmp/tr.csv" --json
+check "TRAORI program json" jqok '.program_interpolation == "traori" and .points == 100' "$tmp/out"
+cp "$tmp/out" "$tmp/tr.json"
+check "TRAORI program written" bash -c "[ \$(tail -n +2 '$tmp/tr.csv' | wc -l) -eq 100 ]"
+check "machine-axis program json" expect_exit 0 "$bin" simulate --program "$tmp/s.mpf" --json
+check "machine-axis program: interpolation" jqok '.program_interpolation == "axes"' "$tmp/out"
+# the same piece cut both ways: the same cut time, the servo's share of the error alike (within 0.5 um on the
+# mean), the ideal axes' error apart by the TRAORI program's orientation tolerance (docs/part-program.md)
+check "TRAORI against machine axes" jq -e --slurpfile t "$tmp/tr.json" \
+  '(.cut_time_s - $t[0].cut_time_s | fabs) < 0.5 and (.mean_abs_um - $t[0].mean_abs_um | fabs) < 0.5' "$tmp/out"
 check "--program with planning smooth is a usage error" expect_exit 2 "$bin" simulate --program "$tmp/s.mpf" \
   --set program.planning=smooth
 

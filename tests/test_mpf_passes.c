@@ -8,7 +8,7 @@
  *     its 4-decimal coordinates allow (and the builder's exact blocks,
  *     located, the same bits);
  *   - a program of another piece, a block off the path, passes out of order
- *     or missing, TRAORI, mixed SOFT / BRISK are refused with FILE:LINE;
+ *     or missing, a pass mixing TRAORI and machine axes, mixed SOFT / BRISK are refused with FILE:LINE;
  *   - feeds (G93, G94), G642 / G64, SOFT / BRISK and FFWON / FFWOF become
  *     the blocks' feed, tolerances and the machine's modes, with notices. */
 #include <math.h>
@@ -395,21 +395,75 @@ static void test_block_off_path(void **state) {
   free(s);
 }
 
-/* Passes out of the piece's order; one pass missing; TRAORI. */
-static void test_order_count_traori(void **state) {
+/* Passes out of the piece's order; one pass missing. */
+static void test_order_count(void **state) {
   (void)state;
   sim_machine m = load_case(NULL);
   int swap[2] = {1, 0}, one[1] = {0};
   char *sw = post_text(&m, SIM_PIECE_S, 0, swap, 2), *p1 = post_text(&m, SIM_PIECE_S, 0, one, 1);
-  char *tr = post_text(&m, SIM_PIECE_S, 1, NULL, 0);
   expect_refused(sw, "sw.mpf", &m, SIM_PIECE_S, "the program's pass 1 cuts the piece's pass 2: the passes must be in "
                  "the piece's order");
   expect_refused(p1, "p1.mpf", &m, SIM_PIECE_S, "p1.mpf: the program has 1 pass (runs of G1 blocks after a G0), the "
                  "piece 2");
-  expect_refused(tr, "tr.mpf", &m, SIM_PIECE_S, "TRAORI: the simulation plans machine-axis programs only");
   free(sw);
   free(p1);
-  free(tr);
+}
+
+/* The TRAORI program of the default case read back: its passes are planned
+ * under TRAORI, and the cut is the one of the builder's exact TRAORI blocks
+ * within what the written digits allow; a pass that changes between TRAORI
+ * and machine axes is refused with FILE:LINE. */
+static void test_traori_program(void **state) {
+  (void)state;
+  sim_machine m = load_case(NULL);
+  sim_piece pc;
+  sim_toolpath tp;
+  dyn_err err;
+  tu_piece_load(SIM_PIECE_S, &m, &pc, &tp);
+  sim_blocks b[SIM_MAX_SURF];
+  sim_blocks_opts bo;
+  sim_blocks_opts_init(&bo);
+  bo.interp = SIM_BLOCKS_TRAORI;
+  for (int k = 0; k < tp.npass; k++) {
+    if (sim_blocks_build(&m, &tp.pass[k], &bo, &b[k], &err)) fail_msg("blocks: %s", err.msg);
+    for (int i = 0; i < b[k].n; i++) b[k].b[i].ctol = bo.tol, b[k].b[i].otol = bo.otol, b[k].b[i].feed = 0;
+  }
+  sim_result exact, got;
+  run(&m, b, tp.npass, &exact);
+  char *text = post_text(&m, SIM_PIECE_S, 1, NULL, 0);
+  io_mpf_passes p;
+  io_mpf_program g;
+  if (passes_of(text, "tr.mpf", &m, SIM_PIECE_S, &p, &g, &err)) fail_msg("%s", err.msg);
+  sim_machine mp = m;
+  io_mpf_passes_apply(&p, &mp);
+  assert_int_equal(p.npass, 2);
+  for (int k = 0; k < 2; k++) assert_int_equal(p.pass[k].opts.interp, SIM_BLOCKS_TRAORI);
+  run(&mp, p.pass, p.npass, &got);
+  int n = exact.piece.npts, at_d = 0, at_g = 0;
+  double dd = max_diff(n, got.dev, exact.dev, &at_d), dg = max_diff(n, got.geom, exact.geom, &at_g);
+  fprintf(stderr, "TRAORI program read back: deviations within %.4f um, geom within %.4f um, cut time %.6f vs %.6f s\n",
+          dd * 1e6, dg * 1e6, got.cut_time, exact.cut_time);
+  assert_true(dd < 0.1e-6 && dg < 0.1e-6);
+  assert_close(got.cut_time, exact.cut_time, 0, 1e-3, "cut time");
+  /* block N500 of pass 1 written with machine axes between TRAFOOF and TRAORI */
+  const io_mpf_block *e = NULL;
+  for (int j = 0; j < g.n; j++)
+    if (g.b[j].n == 500) e = &g.b[j];
+  assert_non_null(e);
+  char old[200], repl[400];
+  line_of(text, "\nN500 ", old, sizeof old);
+  snprintf(repl, sizeof repl, "N497 TRAFOOF\nN500 G1 X%.4f Y%.4f Z%.4f A%.5f B%.5f\nN503 TRAORI", e->q[SIM_X] * 1e3,
+           e->q[SIM_Y] * 1e3, e->q[SIM_Z] * 1e3, e->q[SIM_A] * 180 / M_PI, e->q[SIM_B] * 180 / M_PI);
+  char *mixed = subst(strdup(text), old, repl);
+  expect_refused(mixed, "mx.mpf", &m, SIM_PIECE_S, "TRAFOOF: the cut of pass 1 changes from TRAORI (line");
+  free(mixed);
+  sim_result_free(&exact);
+  sim_result_free(&got);
+  io_mpf_passes_free(&p);
+  io_mpf_program_free(&g);
+  free(text);
+  for (int k = 0; k < tp.npass; k++) sim_blocks_free(&b[k]);
+  tu_piece_free(&pc, &tp);
 }
 
 /* Modes and feeds: BRISK FFWON, mixed modes, G94, G64, FFWOF on a case with feedforward. */
@@ -515,7 +569,8 @@ int main(void) {
       cmocka_unit_test(test_program_matches_default),
       cmocka_unit_test(test_other_piece),
       cmocka_unit_test(test_block_off_path),
-      cmocka_unit_test(test_order_count_traori),
+      cmocka_unit_test(test_order_count),
+      cmocka_unit_test(test_traori_program),
       cmocka_unit_test(test_modes_feeds),
   };
   return cmocka_run_group_tests(tests, NULL, NULL);
