@@ -49,22 +49,45 @@ void sim_blocks_pose(const sim_machine *m, int interp, const sim_block *a, const
   *axis = sim_v3_add(sim_v3_scale(a->cl.axis, wa), sim_v3_scale(b->cl.axis, wb));
 }
 
-/* Distance from x to segment p0-p1, and the fraction of the nearest point. */
-static double seg_dist(sim_vec3 x, sim_vec3 p0, sim_vec3 p1, double *t) {
+/* Squared distance from x to segment p0-p1, and the fraction of the nearest point. */
+static double seg_dist2(sim_vec3 x, sim_vec3 p0, sim_vec3 p1, double *t) {
   sim_vec3 d = sim_v3_sub(p1, p0);
   double dd = sim_v3_dot(d, d);
   double f = dd > 0 ? sim_v3_dot(sim_v3_sub(x, p0), d) / dd : 0;
   f = f < 0 ? 0 : f > 1 ? 1 : f;
   *t = f;
-  return sim_v3_norm(sim_v3_sub(x, sim_v3_axpy(f, d, p0)));
+  sim_vec3 r = sim_v3_sub(x, sim_v3_axpy(f, d, p0));
+  return sim_v3_dot(r, r);
 }
+
+static double seg_dist(sim_vec3 x, sim_vec3 p0, sim_vec3 p1, double *t) { return sqrt(seg_dist2(x, p0, p1, t)); }
 
 static double angle(sim_vec3 a, sim_vec3 b) {
   return atan2(sim_v3_norm(sim_v3_cross(a, b)), sim_v3_dot(a, b));
 }
 
-void sim_blocks_deviation(const sim_machine *m, const sim_path *p, int interp, const sim_block *a,
-                          const sim_block *b, int nchk, int nref, double *dev, double *odev) {
+/* The deviation of the block's check point k/nchk from the reference
+ * polyline ref[0..nref]: the tool tip's distance and the tool axis' angle. */
+static void check_point(const sim_machine *m, int interp, const sim_block *a, const sim_block *b, const sim_cl *ref,
+                        int nref, double f, double *dev, double *odev) {
+  sim_vec3 tip, axis;
+  sim_blocks_pose(m, interp, a, b, f, &tip, &axis);
+  double best = INFINITY, t = 0;
+  int seg = 0;
+  for (int i = 0; i < nref; i++) {
+    double ti, d = seg_dist2(tip, ref[i].tip, ref[i + 1].tip, &ti);
+    if (d < best) best = d, t = ti, seg = i;
+  }
+  sim_vec3 ax = sim_v3_unit(sim_v3_lerp(ref[seg].axis, ref[seg + 1].axis, t));
+  *dev = sqrt(best);
+  *odev = angle(sim_v3_unit(axis), ax);
+}
+
+/* The largest deviations over the check points, the middle one first; with
+ * limits (dev_max, odev_max; INFINITY for none) it stops at the first point
+ * beyond either, and the values then only say that the block does not fit. */
+static void deviation(const sim_machine *m, const sim_path *p, int interp, const sim_block *a, const sim_block *b,
+                      int nchk, int nref, double dev_max, double odev_max, double *dev, double *odev) {
   if (nref > NREF_MAX) nref = NREF_MAX;
   if (nref < 1) nref = 1;
   sim_cl ref[NREF_MAX + 1];
@@ -75,20 +98,19 @@ void sim_blocks_deviation(const sim_machine *m, const sim_path *p, int interp, c
     else if (p->eval(p->ctx, u, &ref[i])) ref[i] = b->cl; /* cannot happen inside a pass that evaluated */
   }
   *dev = *odev = 0;
-  for (int k = 1; k < nchk; k++) {
-    sim_vec3 tip, axis;
-    sim_blocks_pose(m, interp, a, b, (double)k / nchk, &tip, &axis);
-    double best = INFINITY, t = 0;
-    int seg = 0;
-    for (int i = 0; i < nref; i++) {
-      double ti, d = seg_dist(tip, ref[i].tip, ref[i + 1].tip, &ti);
-      if (d < best) best = d, t = ti, seg = i;
-    }
-    sim_vec3 ax = sim_v3_unit(sim_v3_lerp(ref[seg].axis, ref[seg + 1].axis, t));
-    double od = angle(sim_v3_unit(axis), ax);
-    if (best > *dev) *dev = best;
+  for (int j = 1; j < nchk; j++) {
+    int k = (nchk / 2 + j - 1) % (nchk - 1) + 1; /* nchk/2, ..., nchk-1, 1, ..., nchk/2 - 1 */
+    double d, od;
+    check_point(m, interp, a, b, ref, nref, (double)k / nchk, &d, &od);
+    if (d > *dev) *dev = d;
     if (od > *odev) *odev = od;
+    if (*dev > dev_max || *odev > odev_max) return;
   }
+}
+
+void sim_blocks_deviation(const sim_machine *m, const sim_path *p, int interp, const sim_block *a,
+                          const sim_block *b, int nchk, int nref, double *dev, double *odev) {
+  deviation(m, p, interp, a, b, nchk, nref, INFINITY, INFINITY, dev, odev);
 }
 
 /* The block end at u: CL and axes (continuous from prev). */
@@ -109,7 +131,7 @@ static int block_at(const sim_machine *m, const sim_kin_cache *kc, const sim_pat
 static int fits(const sim_machine *m, const sim_path *p, const sim_blocks_opts *o, const sim_block *a,
                 sim_block *b) {
   if (sim_v3_norm(sim_v3_sub(b->cl.tip, a->cl.tip)) > o->max_len) return 0;
-  sim_blocks_deviation(m, p, o->interp, a, b, NCHK, NREF, &b->dev, &b->odev);
+  deviation(m, p, o->interp, a, b, NCHK, NREF, MARGIN * o->tol, MARGIN * o->otol, &b->dev, &b->odev);
   return b->dev <= MARGIN * o->tol && b->odev <= MARGIN * o->otol;
 }
 
