@@ -110,7 +110,7 @@ int cmd_post(int argc, char **argv) {
   post_args a = {.piece = SIM_PIECE_S, .step = 0.5e-3};
   sim_blocks_opts_init(&a.blocks);
   io_mpf_opts_init(&a.mpf_opts);
-  int c, rc = 0, mpf_only = 0, tol_given = 0, otol_given = 0, brisk_given = 0, ffw_given = 0;
+  int c, rc = 0, mpf_only = 0, tol_given = 0, otol_given = 0, brisk_given = 0, ffw_given = 0, traori_given = 0;
   double v;
   opterr = 0;
   optind = 1;
@@ -136,7 +136,7 @@ int cmd_post(int argc, char **argv) {
         rc = cli_parse_double("post", "--clearance-mm", optarg, 0.1, 1000, &v);
         a.mpf_opts.clearance = v * 1e-3, mpf_only = 1;
         break;
-      case O_TRAORI: a.blocks.interp = SIM_BLOCKS_TRAORI, mpf_only = 1; break;
+      case O_TRAORI: a.blocks.interp = SIM_BLOCKS_TRAORI, mpf_only = traori_given = 1; break;
       case O_BRISK: a.mpf_opts.brisk = 1, mpf_only = brisk_given = 1; break;
       case O_FFW: a.mpf_opts.ffw = 1, mpf_only = ffw_given = 1; break;
       case O_HELP: return fputs(usage, stdout), 0;
@@ -157,6 +157,7 @@ int cmd_post(int argc, char **argv) {
   if (!otol_given) a.blocks.otol = m.prog.orient_tol;
   a.blocks.max_len = m.prog.max_block;
   if (!brisk_given) a.mpf_opts.brisk = m.prog.brisk;
+  if (!traori_given && m.prog.traori) a.blocks.interp = SIM_BLOCKS_TRAORI;
   for (int ax = 0; !ffw_given && ax < SIM_NAXES; ax++)
     if (m.axis[ax].ffw > 0) a.mpf_opts.ffw = 1;
   return run(&m, &a, out);

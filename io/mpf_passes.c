@@ -291,6 +291,15 @@ void io_mpf_passes_apply(io_mpf_passes *p, sim_machine *m) {
                p->soft ? "SOFT" : "BRISK", p->soft ? "SOFT" : "BRISK", m->prog.brisk ? "brisk" : "soft");
     m->prog.brisk = !p->soft;
   }
+  int ntr = 0;
+  for (int k = 0; k < p->npass; k++) ntr += p->pass[k].opts.interp == SIM_BLOCKS_TRAORI;
+  int traori = ntr == p->npass;
+  if (m->prog.traori != traori && (ntr == 0 || ntr == p->npass)) {
+    add_notice(p, "%s: %s: the program cuts %s: the case's program.interpolation %s is replaced", file,
+               traori ? "TRAORI" : "TRAFOOF", traori ? "under TRAORI" : "with machine axes",
+               m->prog.traori ? "traori" : "axes");
+    m->prog.traori = traori;
+  }
   int any = 0;
   char had[200] = "";
   size_t len = 0;

@@ -120,6 +120,7 @@ const sim_param_desc sim_param_table[] = {
   P_GRP("program", "orient_tol_deg", "deg", DEG, 0.0001, 10, 0, 0.05, MA(prog.orient_tol), "tool-axis tolerance of the G1 blocks (written as OTOL)", PL),
   P_GRP("program", "max_block_mm", "mm", 1e-3, 0.01, 1000, 0, 10, MA(prog.max_block), "longest G1 block", PL),
   P_ENUM("program", "smoothing", "soft|brisk", 0, 0, MA(prog.brisk), "SOFT (axis jerk limited by MD32431) or BRISK (no jerk limit)", PL),
+  P_ENUM("program", "interpolation", "axes|traori", 0, 0, MA(prog.traori), "G1 blocks in machine axes X Y Z A B (axes) or under TRAORI with tool-tip positions and orientation vectors (traori)", PL),
 
   /* S test piece */
   {"s_piece", "curves", SIM_PT_STRING, SIM_PA_BOTH, "", NULL, 1, 0, 0, sizeof(((sim_machine *)0)->spiece.curves) - 1, 0, 0, 1, 0, NULL, MA(spiece.curves), "guide-curve data file (path relative to the case, or an embedded name)", G},

@@ -211,11 +211,11 @@ static void plan_free(plan *e) {
 }
 
 /* Do the blocks built for machine a serve machine b: the same program
- * tolerances and travel (the rest of what they depend on, the tool path and
+ * tolerances, interpolation and travel (the rest of what they depend on, the tool path and
  * the kinematics, is the prepared object's)? */
 static int blocks_key_equal(const sim_machine *a, const sim_machine *b) {
   if (a->prog.chord_tol != b->prog.chord_tol || a->prog.orient_tol != b->prog.orient_tol ||
-      a->prog.max_block != b->prog.max_block)
+      a->prog.max_block != b->prog.max_block || a->prog.traori != b->prog.traori)
     return 0;
   for (int ax = 0; ax < SIM_NAXES; ax++)
     if (a->axis[ax].travel_min != b->axis[ax].travel_min || a->axis[ax].travel_max != b->axis[ax].travel_max)

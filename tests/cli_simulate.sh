@@ -74,6 +74,12 @@ check "TRAORI program" expect_exit 0 "$bin" simulate --program "$tmp/tr.mpf" --o
 check "TRAORI program json" jqok '.program_interpolation == "traori" and .points == 100' "$tmp/out"
 cp "$tmp/out" "$tmp/tr.json"
 check "TRAORI program written" bash -c "[ \$(tail -n +2 '$tmp/tr.csv' | wc -l) -eq 100 ]"
+# program.interpolation: traori cuts the TRAORI program the post writes for the case (its written digits apart)
+check "simulate with program.interpolation traori" expect_exit 0 "$bin" simulate --set program.interpolation=traori --json
+check "program.interpolation traori = the TRAORI program" jq -e --slurpfile t "$tmp/tr.json" \
+  '(.mean_abs_um - $t[0].mean_abs_um | fabs) < 0.01 and (.cut_time_s - $t[0].cut_time_s | fabs) < 0.002' "$tmp/out"
+check "post with program.interpolation traori writes TRAORI" bash -c \
+  "'$bin' post --set program.interpolation=traori --format mpf | grep -q '^N[0-9]* TRAORI ORIWKS ORIVECT$'"
 check "machine-axis program json" expect_exit 0 "$bin" simulate --program "$tmp/s.mpf" --json
 check "machine-axis program: interpolation" jqok '.program_interpolation == "axes"' "$tmp/out"
 # the same piece cut both ways: the same cut time, the servo's share of the error alike (within 0.5 um on the

@@ -4,13 +4,15 @@
 #include "dynacc/sim/planning/feed.h"
 
 /* The blocks `post --format mpf` writes for the pass: within the program
- * tolerances, G642 with CTOL / OTOL equal to them. */
+ * tolerances, in the program's interpolation (machine axes or TRAORI), G642
+ * with CTOL / OTOL equal to the tolerances. */
 int sim_pass_blocks(const sim_machine *m, const sim_path *path, sim_blocks *out, dyn_err *err) {
   sim_blocks_opts bo;
   sim_blocks_opts_init(&bo);
   bo.tol = m->prog.chord_tol;
   bo.otol = m->prog.orient_tol;
   bo.max_len = m->prog.max_block;
+  bo.interp = m->prog.traori ? SIM_BLOCKS_TRAORI : SIM_BLOCKS_AXES;
   int rc = sim_blocks_build(m, path, &bo, out, err);
   for (int k = 0; !rc && k < out->n; k++) out->b[k].ctol = bo.tol, out->b[k].otol = bo.otol;
   return rc;

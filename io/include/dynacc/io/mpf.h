@@ -127,14 +127,15 @@ typedef struct io_mpf_passes {
  * passes out of the piece's order, more or fewer passes than the piece's, a
  * cut that does not start at the start of its pass or end at its end; a
  * block whose tool tip does not move; SOFT and BRISK, or FFWON and FFWOF,
- * mixed within the cut. out is filled (free with io_mpf_passes_free, also
+ * mixed within the cut; a pass that changes between TRAORI and machine axes. out is filled (free with io_mpf_passes_free, also
  * after failure). DYN_ENOMEM; the path's errors. */
 struct sim_toolpath; /* dynacc/sim/geometry/toolpath.h */
 int io_mpf_passes_build(const io_mpf_program *prog, const char *name, const sim_machine *m,
                         const struct sim_toolpath *tp, io_mpf_passes *out, dyn_err *err);
 
 /* Makes m cut as the program says: program.smoothing from SOFT / BRISK,
- * every axis' ffw 0 under FFWOF, process.feed the program's mean feed; a
+ * program.interpolation from TRAORI (when every pass is cut one way), every
+ * axis' ffw 0 under FFWOF, process.feed the program's mean feed; a
  * notice in p for each that differs from m (and for FFWON on a machine
  * whose ffw is 0 on every axis). */
 void io_mpf_passes_apply(io_mpf_passes *p, sim_machine *m);

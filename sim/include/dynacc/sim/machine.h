@@ -143,6 +143,8 @@ typedef struct sim_program_cfg {
   double orient_tol;      /* rad, tool-axis tolerance of the blocks (edge: deg) */
   double max_block;       /* m, longest block (edge: mm) */
   int brisk;              /* 0: SOFT (axis jerk limited, MD32431), 1: BRISK */
+  int traori;             /* 0: machine axes X Y Z A B interpolated linearly; 1: TRAORI (tool tip on the
+                             block's line, tool axis on the great circle, ORIVECT) */
 } sim_program_cfg;
 
 /* S test piece: where its guide-curve data comes from and the measuring plan. */
