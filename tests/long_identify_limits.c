@@ -8,7 +8,11 @@
  *     not identifiable (their zone rows stay below 0.2 um there,
  *     docs/sensitivity.md);
  *   - machine-b-fast with the A acceleration limit MD32300 30 % low, and
- *     with the A speed loop 30 % weak: each recovered within 10 % and 3 std. */
+ *     with the A speed loop 30 % weak: each recovered within 10 % and 3 std;
+ *   - the same two faults over 12 noise seeds each, with the nuisance set as
+ *     `dynacc identify` takes it: the normalised errors (estimate - truth) /
+ *     std of the speed loop and the acceleration limit have an RMS near 1
+ *     (the reported stds neither too small nor inflated) and no bias. */
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -21,10 +25,11 @@
 #include "dynacc/sim/simulate.h"
 
 /* One blind case: the machine of case with the faults (--set syntax, NULL
- * ended) measured with 1 um noise (seed 11), identified on params with the
- * noise given. r and s are filled. */
-static void blind(const char *case_path, const char *const *faults, const char *params, ident_set *s,
-                  ident_result *r) {
+ * ended) measured with 1 um noise (the seed), identified on params (with the
+ * nuisance set if asked) with the noise given. r and s are filled; quiet: no
+ * printout. */
+static void blind_seed(const char *case_path, const char *const *faults, const char *params, unsigned seed,
+                       int nuisance, int quiet, ident_set *s, ident_result *r) {
   sim_machine nom, truth;
   dyn_err err;
   if (io_case_load(tu_src(case_path), &nom, &err)) fail_msg("%s", err.msg);
@@ -34,7 +39,7 @@ static void blind(const char *case_path, const char *const *faults, const char *
   sim_run_opts ro;
   sim_run_opts_init(&ro);
   ro.noise = 1e-6;
-  ro.seed = 11;
+  ro.seed = seed;
   sim_result sr;
   if (sim_run(&truth, &ro, &sr, &err)) fail_msg("%s", err.msg);
   sim_meas ms;
@@ -44,13 +49,17 @@ static void blind(const char *case_path, const char *const *faults, const char *
   ms.present = malloc((size_t)ms.npts);
   memcpy(ms.dev, sr.dev, (size_t)ms.npts * sizeof *ms.dev);
   memset(ms.present, 1, (size_t)ms.npts);
-  assert_int_equal(ident_set_build(&nom, params, 0, s, &err), 0);
+  assert_int_equal(ident_set_build(&nom, params, nuisance, s, &err), 0);
   ident_model *mod = NULL;
   if (ident_model_create(&nom, s, &sr.piece, &ms, NULL, &mod, &err)) fail_msg("%s", err.msg);
   ident_opts o;
   ident_opts_init(&o);
   o.noise = 1e-6;
   if (ident_solve(mod, &o, r, &err)) fail_msg("%s", err.msg);
+  ident_model_free(&mod);
+  sim_meas_free(&ms);
+  sim_result_free(&sr);
+  if (quiet) return;
   printf("%s with", case_path);
   for (int i = 0; faults[i]; i++) printf(" %s", faults[i]);
   printf(": %s, %d iterations, %ld simulations, %.1f s, rms %.3f um\n", r->status_text, r->iterations, r->evals,
@@ -61,9 +70,11 @@ static void blind(const char *case_path, const char *const *faults, const char *
     printf("  %-14s value %10.5g std %9.3g %s%s\n", label, r->est[j].value, r->est[j].std,
            r->est[j].identifiable ? "identifiable" : "not identifiable", r->est[j].held.reason ? " (held)" : "");
   }
-  ident_model_free(&mod);
-  sim_meas_free(&ms);
-  sim_result_free(&sr);
+}
+
+static void blind(const char *case_path, const char *const *faults, const char *params, ident_set *s,
+                  ident_result *r) {
+  blind_seed(case_path, faults, params, 11, 0, 0, s, r);
 }
 
 static int find(const ident_set *s, const char *label) {
@@ -136,8 +147,54 @@ static void test_a_speed_loop(void **state) {
   ident_result_free(&r);
 }
 
+/* Mean, RMS and largest |z| of n normalised errors. */
+static void z_stats(const double *z, int n, double out[3]) {
+  out[0] = out[1] = out[2] = 0;
+  for (int i = 0; i < n; i++) out[0] += z[i] / n, out[1] += z[i] * z[i] / n, out[2] = fmax(out[2], fabs(z[i]));
+  out[1] = sqrt(out[1]);
+}
+
+/* The stds against the scatter of the estimates: 12 seeds of each fault on
+ * machine-b-fast, with the nuisance set. The RMS of z = (estimate - truth) /
+ * std is about 1 when the stds are right (for 12 draws within 0.51 .. 1.54
+ * in 99 % of cases: chi-square with 12 dof); a std too small by 2 gives
+ * about 2, one inflated by 2 about 0.5. Their mean is about 0 (|mean| <
+ * 3 / sqrt(12) = 0.87, here with 20 % room). */
+#define NSEED 12
+static void test_coverage(void **state) {
+  (void)state;
+  const char *faults[2][3] = {{"A.accel*=0.7", NULL, NULL}, {"A.kvp*=0.7", "A.ti_ms*=1.3", NULL}};
+  const double truth[2][2] = {{0.9, 0.21}, {0.63, 0.3}}; /* A.vel_loop (Kvp, N m s/rad), A.accel (rev/s^2) */
+  double z[2][2 * NSEED];
+  for (int f = 0; f < 2; f++)
+    for (int k = 0; k < NSEED; k++) {
+      ident_set s;
+      ident_result r;
+      blind_seed("cases/machine-b-fast.yaml", faults[f], "A.jerk,A.accel,A.vel_loop,A.backlash", 101 + k, 1, 1, &s,
+                 &r);
+      const char *names[2] = {"A.vel_loop", "A.accel"};
+      for (int u = 0; u < 2; u++) {
+        int j = find(&s, names[u]);
+        assert_true(r.est[j].identifiable);
+        z[u][f * NSEED + k] = (r.est[j].value - truth[f][u]) / r.est[j].std;
+      }
+      ident_result_free(&r);
+    }
+  const char *what[2] = {"A speed loop", "A acceleration limit"};
+  for (int u = 0; u < 2; u++)
+    for (int f = 0; f < 2; f++) {
+      double st[3];
+      z_stats(z[u] + f * NSEED, NSEED, st);
+      printf("%s, %s: z over %d seeds: mean %+.2f, RMS %.2f, largest |z| %.2f\n", what[u],
+             f ? "speed-loop fault" : "acceleration fault", NSEED, st[0], st[1], st[2]);
+      assert_true(st[1] > 0.45 && st[1] < 1.5);
+      assert_true(fabs(st[0]) < 0.87 * 1.2);
+      assert_true(st[2] < 3.5);
+    }
+}
+
 int main(void) {
   const struct CMUnitTest tests[] = {cmocka_unit_test(test_a_jerk), cmocka_unit_test(test_a_accel),
-                                     cmocka_unit_test(test_a_speed_loop)};
+                                     cmocka_unit_test(test_a_speed_loop), cmocka_unit_test(test_coverage)};
   return cmocka_run_group_tests(tests, NULL, NULL);
 }
