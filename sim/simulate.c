@@ -74,12 +74,15 @@ typedef struct plan {
   double *geom;         /* npts, the deviation with ideal axes */
   double cut_time;
   omp_lock_t busy;      /* held by the thread that fills it */
+  unsigned long id;     /* unique in its prepared object (a kept motion names its plan by it) */
+  int refs;             /* runs using it now (guarded by the prepared object's lock) */
+  unsigned long used;   /* the object's plan clock when last asked for */
 } plan;
 
 /* The actual motion of a run (opts.reuse_motion): the servo's output for
  * plan e and the run machine key's servo-stage fields (FL_MOTION). */
 typedef struct motion {
-  const plan *e;
+  unsigned long plan_id; /* the plan's id */
   sim_machine key;
   int npass;
   sim_traj act[SIM_MAX_SURF];
@@ -105,10 +108,12 @@ struct sim_prepared {
   sim_blocks blk[SIM_MAX_SURF];
   int nplans;
   plan *plans[SIM_PREPARED_MAX_PLANS];
+  unsigned long plan_clock, plan_ids;
   omp_lock_t mot_lock;  /* guards motions[] and clock */
   motion motions[SIM_PREPARED_MAX_MOTIONS];
   unsigned long clock;
   long motion_hits;
+  long axis_reuses;     /* runs that took a kept motion for some axes and simulated the others */
 };
 
 
@@ -275,12 +280,34 @@ static int plan_fill(sim_prepared *p, plan *e, dyn_err *err) {
   return DYN_OK;
 }
 
+/* A slot for a new plan (under p->lock): a free one, else that of the least
+ * recently used plan no run is using (taken out into *evicted, for the
+ * caller to free after unlocking), else -1. */
+static int plan_slot(sim_prepared *p, plan **evicted) {
+  *evicted = NULL;
+  if (p->nplans < SIM_PREPARED_MAX_PLANS) return p->nplans++;
+  int best = -1;
+  for (int i = 0; i < p->nplans; i++)
+    if (p->plans[i]->refs == 0 && (best < 0 || p->plans[i]->used < p->plans[best]->used)) best = i;
+  if (best >= 0) *evicted = p->plans[best];
+  return best;
+}
+
+static void plan_destroy(plan *e) {
+  if (!e) return;
+  omp_destroy_lock(&e->busy);
+  plan_free(e);
+  free(e);
+}
+
 /* The plan for m: cached, being filled by another thread (wait), or filled
- * here. *own = 1 when the cache was full and the caller must free it. */
+ * here; kept in the cache, in place of the least recently used plan no run
+ * is using when it is full. *own = 1 when every kept plan is in use: the
+ * caller must free it. Release it with plan_release. */
 static plan *plan_get(sim_prepared *p, const sim_machine *m, int *own, dyn_err *err) {
   const field_list *key = &p->fields[FL_PLAN];
   *own = 0;
-  plan *e = NULL;
+  plan *e = NULL, *evicted = NULL;
   int fill = 0;
   omp_set_lock(&p->lock);
   for (int i = 0; i < p->nplans && !e; i++)
@@ -290,16 +317,20 @@ static plan *plan_get(sim_prepared *p, const sim_machine *m, int *own, dyn_err *
     if (e) {
       plan_machine(p, m, &e->key);
       omp_init_lock(&e->busy);
+      e->id = ++p->plan_ids;
       fill = 1;
-      if (p->nplans < SIM_PREPARED_MAX_PLANS) {
+      int slot = plan_slot(p, &evicted);
+      if (slot >= 0) {
         omp_set_lock(&e->busy);  /* before anyone else can find it */
-        p->plans[p->nplans++] = e;
+        p->plans[slot] = e;
       } else {
         *own = 1;
       }
     }
   }
+  if (e && !*own) e->refs++, e->used = ++p->plan_clock;
   omp_unset_lock(&p->lock);
+  plan_destroy(evicted); /* out of the cache and used by no run: nobody can reach it */
   if (!e) {
     dyn_err_set(err, DYN_ENOMEM, "simulation: out of memory for a plan");
     return NULL;
@@ -317,11 +348,15 @@ static plan *plan_get(sim_prepared *p, const sim_machine *m, int *own, dyn_err *
   return e;
 }
 
-static void plan_release(plan *e, int own) {
-  if (!own || !e) return;
-  omp_destroy_lock(&e->busy);
-  plan_free(e);
-  free(e);
+static void plan_release(sim_prepared *p, plan *e, int own) {
+  if (!e) return;
+  if (own) {
+    plan_destroy(e);
+    return;
+  }
+  omp_set_lock(&p->lock);
+  e->refs--;
+  omp_unset_lock(&p->lock);
 }
 
 /* sim_run_opts.plan: the caller's points replace the default plan as they
@@ -434,6 +469,14 @@ long sim_prepared_motion_hits(const sim_prepared *p) {
   return h;
 }
 
+long sim_prepared_axis_reuses(const sim_prepared *p) {
+  if (!p) return 0;
+  omp_set_lock((omp_lock_t *)&p->mot_lock);
+  long h = p->axis_reuses;
+  omp_unset_lock((omp_lock_t *)&p->mot_lock);
+  return h;
+}
+
 static int check_machine(const sim_prepared *p, const sim_machine *m, dyn_err *err) {
   if (!p || !m) return dyn_err_set(err, DYN_EINVAL, "simulation: missing prepared object or machine");
   /* the case source is not a parameter: the S piece's curve file is found relative to it */
@@ -456,7 +499,7 @@ int sim_prepared_plan(sim_prepared *p, const sim_machine *m, dyn_err *err) {
   plan *e = plan_get(p, m, &own, err);
   if (!e) return DYN_ENOMEM;
   rc = e->rc;
-  plan_release(e, own);
+  plan_release(p, e, own);
   return rc;
 }
 
@@ -539,24 +582,73 @@ static int motion_reusable(const sim_prepared *p, int own) {
   return p->opts.reuse_motion && !p->opts.ideal && !p->opts.keep_motion && !own;
 }
 
-/* Copies the kept motion of plan e for m into act (1), or 0 when none. */
-static int motion_get(sim_prepared *p, const plan *e, const sim_machine *m, sim_traj *act) {
-  int found = 0, rc = DYN_OK;
+/* The axes whose servo-stage fields differ between a and b (a mask), or
+ * MOTION_ALL when a field of no axis (the controller's) differs. The axes
+ * are simulated independently of each other (the cutting loads come with
+ * the plan), so an axis whose fields are equal moves as in the kept motion. */
+#define MOTION_ALL ((1u << SIM_NAXES) - 1)
+static unsigned motion_axes_diff(const field_list *l, const sim_machine *a, const sim_machine *b) {
+  unsigned mask = 0;
+  for (int i = 0; i < l->n; i++) {
+    if (field_equal(&l->f[i], a, b)) continue;
+    if (!sim_param_is_axis(l->f[i].p)) return MOTION_ALL;
+    mask |= 1u << l->f[i].axis;
+  }
+  return mask;
+}
+
+static int popcount(unsigned x) {
+  int n = 0;
+  for (; x; x &= x - 1) n++;
+  return n;
+}
+
+/* Copies the kept motion of plan e nearest to m into act: *redo is the
+ * axes whose servo-stage fields differ (0: the motion is m's). Returns 1
+ * when one was copied, 0 when none serves (then *redo is MOTION_ALL). */
+static int motion_get(sim_prepared *p, const plan *e, const sim_machine *m, sim_traj *act, unsigned *redo) {
+  int best = -1, rc = DYN_OK;
+  unsigned best_mask = MOTION_ALL;
   omp_set_lock(&p->mot_lock);
-  for (int k = 0; k < SIM_PREPARED_MAX_MOTIONS && !found; k++) {
+  for (int k = 0; k < SIM_PREPARED_MAX_MOTIONS; k++) {
     motion *mo = &p->motions[k];
-    if (!mo->used || mo->e != e || fields_diff(&p->fields[FL_MOTION], &mo->key, m)) continue;
-    found = 1;
-    p->motion_hits++;
+    if (!mo->used || mo->plan_id != e->id) continue;
+    unsigned mask = motion_axes_diff(&p->fields[FL_MOTION], &mo->key, m);
+    if (mask != MOTION_ALL && (best < 0 || popcount(mask) < popcount(best_mask))) best = k, best_mask = mask;
+  }
+  if (best >= 0) {
+    motion *mo = &p->motions[best];
+    if (best_mask) p->axis_reuses++;
+    else p->motion_hits++;
     mo->used = ++p->clock;
     for (int i = 0; i < mo->npass && !rc; i++) rc = sim_traj_copy(&act[i], &mo->act[i], NULL);
   }
   omp_unset_lock(&p->mot_lock);
+  *redo = best >= 0 ? best_mask : MOTION_ALL;
   if (rc) {
     for (int i = 0; i < SIM_MAX_SURF; i++) sim_traj_free(&act[i]);
+    *redo = MOTION_ALL;
     return 0; /* out of memory: simulate instead */
   }
-  return found;
+  return best >= 0;
+}
+
+/* The servo run of pass i for the axes redo only, the others' columns taken
+ * from the kept motion in act (same plan, same fine setpoints). */
+static int pass_motion_axes(const sim_machine *m, const plan *e, int i, sim_servo_opts *so, unsigned redo,
+                            sim_traj *act, dyn_err *err) {
+  sim_traj fresh = {0};
+  unsigned all = so->axis_mask;
+  so->axis_mask = redo;
+  int rc = follow(m, e, i, so, NULL, &fresh, err);
+  so->axis_mask = all;
+  if (!rc && (fresh.n != act->n || fresh.dt != act->dt))
+    rc = dyn_err_set(err, DYN_EINVAL, "simulation: a kept motion of %d samples for a plan of %d", act->n, fresh.n);
+  for (int k = 0; !rc && k < fresh.n; k++)
+    for (int ax = 0; ax < SIM_NAXES; ax++)
+      if (redo & (1u << ax)) act->q[(size_t)k * SIM_NAXES + ax] = fresh.q[(size_t)k * SIM_NAXES + ax];
+  sim_traj_free(&fresh);
+  return rc;
 }
 
 /* Keeps a copy of the motion act (npass) of plan e for m, in the least
@@ -571,7 +663,7 @@ static void motion_put(sim_prepared *p, const plan *e, const sim_machine *m, con
   int rc = DYN_OK;
   for (int i = 0; i < npass && !rc; i++) rc = sim_traj_copy(&mo->act[i], &act[i], NULL);
   if (!rc) {
-    mo->e = e;
+    mo->plan_id = e->id;
     mo->key = *m;
     mo->npass = npass;
     mo->used = ++p->clock;
@@ -586,13 +678,17 @@ static int cut_passes(sim_prepared *p, const sim_machine *m, const plan *e, int 
   const sim_toolpath *tp = p->piece.kind == SIM_PIECE_CIRCLE ? &e->tp : &p->tp;
   int reuse = motion_reusable(p, own);
   sim_traj set[SIM_MAX_SURF] = {{0}}, act[SIM_MAX_SURF] = {{0}};
-  int kept = reuse && motion_get(p, e, m, act), rc = DYN_OK, i;
+  unsigned redo = MOTION_ALL;
+  int kept = reuse && motion_get(p, e, m, act, &redo), rc = DYN_OK, i;
   for (i = 0; i < e->npass && !rc; i++) {
     if (!kept) rc = pass_motion(p, m, e, i, so, &set[i], &act[i], err);
+    else if (redo) rc = pass_motion_axes(m, e, i, so, redo, &act[i], err);
     if (!rc) rc = cut_pass(m, &r->piece, &tp->pass[i], &act[i], r, err);
   }
   if (rc) dyn_err_prefix(err, "pass %d", i);
-  if (!rc && reuse && !kept) motion_put(p, e, m, act, e->npass);
+  /* only a motion simulated in full is kept: one made from a kept motion (a Jacobian column of one axis' servo
+   * parameter, used once) must not push out the motion it was made from */
+  if (!rc && reuse && redo == MOTION_ALL) motion_put(p, e, m, act, e->npass);
   for (int k = 0; k < SIM_MAX_SURF; k++) {
     if (!rc && p->opts.keep_motion && k < e->npass) {
       r->setpoint[k] = set[k];
@@ -659,7 +755,7 @@ int sim_run_prepared(sim_prepared *p, const sim_machine *m, sim_result *r, dyn_e
     else memcpy(r->geom, e->geom, (size_t)r->piece.npts * sizeof *r->geom);
     if (!rc) rc = cut_servo(p, m, e, own, r, err);
   }
-  plan_release(e, own);
+  plan_release(p, e, own);
   if (rc) return rc;
   add_noise(&p->opts, r);
   sim_zone_stats(&r->piece, r->dev, r->zone, &r->mean_abs, &r->max_abs);

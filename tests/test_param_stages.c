@@ -15,12 +15,14 @@
  * Pieces (about 0.1 s per S-piece simulation): the S piece for every
  * parameter once (per-axis ones on X, rotary-only ones on A) and the
  * plan-stage ones on A too; a smaller cone for every (parameter, axis), with
- * more than SIM_PREPARED_MAX_PLANS plans (so one computed and dropped too);
+ * more than SIM_PREPARED_MAX_PLANS plans (so the least recently used one is replaced too);
  * a small circle (whose plan also depends on kv of X, Y, Z: PLAN_CIRCLE) for
  * every (parameter, axis); and
  * the S piece and cone with opts.post_kin for the kinematics. The S-piece
  * sweeps run with opts.reuse_motion: a servo-stage field missing from the
- * kept motion's key gives a stale motion there. */
+ * kept motion's key gives a stale motion there, and an axis' servo field
+ * that another axis' servo run reads (which would break taking the other
+ * axes from the kept motion) a stale axis. */
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -141,6 +143,7 @@ static int same_bits(const sim_result *a, const sim_result *b) {
 typedef struct sweep_count {
   int refused, run, changed, sims;
   long motion_hits;    /* runs that took a kept motion (opts.reuse_motion) */
+  long axis_reuses;    /* runs that took a kept motion for the axes whose servo fields it shares */
   unsigned stages_run; /* union of the tags of the parameters run */
 } sweep_count;
 
@@ -194,6 +197,7 @@ static sweep_count sweep(const char *label, const sim_machine *nom, const sim_ru
   }
   sim_result_free(&r0);
   c.motion_hits = sim_prepared_motion_hits(p);
+  c.axis_reuses = sim_prepared_axis_reuses(p);
   sim_prepared_free(&p);
   printf("%-22s %3d refused, %3d run (%3d changed the result), %.1f s\n", label, c.refused, c.run, c.changed,
          now() - t0);
@@ -232,6 +236,9 @@ static void test_s_piece(void **state) {
   assert_int_equal(c.stages_run & want, want);
   assert_true(c.refused > 0);
   assert_true(c.changed > 0);
+  /* an axis' servo field: the other axes from the kept motion, the same bits as a fresh run (assert_bits) */
+  printf("S piece: %ld runs simulated only the axes whose servo fields changed\n", c.axis_reuses);
+  assert_true(c.axis_reuses > 0);
 }
 
 static void test_cone(void **state) {

@@ -128,11 +128,17 @@ void sim_result_free(sim_result *r);
  *     With post_kin and a run machine whose kinematics (the CONTOUR-tagged
  *     fields in neither list) differ, geom is cut per run through its
  *     kinematics (not cached). Up to SIM_PREPARED_MAX_PLANS distinct plans
- *     are kept; further ones are computed for the run and dropped. A failed
- *     plan is kept too (same error again).
+ *     are kept; a further one takes the place of the least recently used
+ *     plan that no run is using (when every one is in use, it is computed
+ *     for the run and dropped). A failed plan is kept too (same error
+ *     again).
  *   the actual motion (opts->reuse_motion only): the above plus every
  *     parameter tagged SIM_STAGE_SERVO; the last SIM_PREPARED_MAX_MOTIONS
- *     are kept (the least recently used one is replaced).
+ *     are kept (the least recently used one is replaced). A kept motion of
+ *     the same plan whose servo-stage fields differ only in some axes' (no
+ *     controller-wide one) gives the other axes' motion: only the axes that
+ *     differ are simulated (a Jacobian column of one axis' servo parameter
+ *     simulates one axis).
  *   never reused: the contour error of the actual motion (and the noise,
  *     from opts->seed); without reuse_motion the servo simulation.
  *
@@ -166,6 +172,10 @@ int sim_run_prepared(sim_prepared *p, const sim_machine *m, sim_result *r, dyn_e
 
 /* Runs that took a kept actual motion instead of the servo (reuse_motion). */
 long sim_prepared_motion_hits(const sim_prepared *p);
+/* Runs that took a kept motion for the axes whose servo-stage fields it
+ * shares and simulated only the others (reuse_motion; the same bits as
+ * simulating every axis: the axes' servo runs are independent). */
+long sim_prepared_axis_reuses(const sim_prepared *p);
 
 /* The prepared piece (read-only; owned by p). */
 const sim_piece *sim_prepared_piece(const sim_prepared *p);
