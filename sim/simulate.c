@@ -671,21 +671,53 @@ static void motion_put(sim_prepared *p, const plan *e, const sim_machine *m, con
   omp_unset_lock(&p->mot_lock);
 }
 
+/* The motion of pass i (simulated, or made from the kept motion in act) and its cut. */
+static int pass_run(sim_prepared *p, const sim_machine *m, const plan *e, int i, int kept, unsigned redo,
+                    sim_servo_opts *so, sim_traj *set, sim_traj *act, sim_result *r, dyn_err *err) {
+  const sim_toolpath *tp = p->piece.kind == SIM_PIECE_CIRCLE ? &e->tp : &p->tp;
+  int rc = DYN_OK;
+  if (!kept) rc = pass_motion(p, m, e, i, so, set, act, err);
+  else if (redo) rc = pass_motion_axes(m, e, i, so, redo, act, err);
+  if (!rc) rc = cut_pass(m, &r->piece, &tp->pass[i], act, r, err);
+  return rc;
+}
+
 /* Runs every planned pass through the servo model (or ideal axes), or takes
- * the kept motion, and cuts it with the actual motion. */
+ * the kept motion, and cuts it with the actual motion. The passes are
+ * independent (each writes the points of its own surface): outside a
+ * parallel region they run at once, each with its own servo map cache (the
+ * first pass the run's, so); inside one (the identification's Jacobian
+ * columns) one after the other, sharing it. The same bits either way. */
 static int cut_passes(sim_prepared *p, const sim_machine *m, const plan *e, int own, sim_servo_opts *so,
                       sim_result *r, dyn_err *err) {
-  const sim_toolpath *tp = p->piece.kind == SIM_PIECE_CIRCLE ? &e->tp : &p->tp;
   int reuse = motion_reusable(p, own);
   sim_traj set[SIM_MAX_SURF] = {{0}}, act[SIM_MAX_SURF] = {{0}};
   unsigned redo = MOTION_ALL;
   int kept = reuse && motion_get(p, e, m, act, &redo), rc = DYN_OK, i;
-  for (i = 0; i < e->npass && !rc; i++) {
-    if (!kept) rc = pass_motion(p, m, e, i, so, &set[i], &act[i], err);
-    else if (redo) rc = pass_motion_axes(m, e, i, so, redo, &act[i], err);
-    if (!rc) rc = cut_pass(m, &r->piece, &tp->pass[i], &act[i], r, err);
+  int prc[SIM_MAX_SURF] = {0};
+  dyn_err perr[SIM_MAX_SURF];
+  sim_servo_opts pso[SIM_MAX_SURF];
+  int par = e->npass > 1 && !omp_in_parallel() && omp_get_max_threads() > 1;
+  for (int k = 0; k < e->npass; k++) {
+    dyn_err_clear(&perr[k]);
+    pso[k] = *so;
+    if (par && k > 0 && so->cache) prc[k] = sim_servo_cache_create(&pso[k].cache, &perr[k]);
   }
-  if (rc) dyn_err_prefix(err, "pass %d", i);
+  if (par) {
+#pragma omp parallel for num_threads(2) schedule(static, 1)
+    for (int k = 0; k < e->npass; k++)
+      if (!prc[k]) prc[k] = pass_run(p, m, e, k, kept, redo, &pso[k], &set[k], &act[k], r, &perr[k]);
+  } else {
+    for (int k = 0; k < e->npass && !(k > 0 && prc[k - 1]); k++)
+      prc[k] = pass_run(p, m, e, k, kept, redo, &pso[k], &set[k], &act[k], r, &perr[k]);
+  }
+  for (int k = 1; par && k < e->npass; k++) sim_servo_cache_free(&pso[k].cache);
+  for (i = 0; i < e->npass && !rc; i++)
+    if (prc[i]) {
+      rc = prc[i];
+      if (err) *err = perr[i];
+      dyn_err_prefix(err, "pass %d", i + 1);
+    }
   /* only a motion simulated in full is kept: one made from a kept motion (a Jacobian column of one axis' servo
    * parameter, used once) must not push out the motion it was made from */
   if (!rc && reuse && redo == MOTION_ALL) motion_put(p, e, m, act, e->npass);
