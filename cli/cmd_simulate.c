@@ -53,7 +53,7 @@ typedef struct sim_cli_opts {
   const char *out, *trace, *png;
   const char *program;                /* --program FILE.mpf */
   int program_blocks, program_soft, program_ffw; /* what it cuts, once read */
-  const char *program_interp;                    /* "traori", "axes" or "mixed": its passes' interpolation */
+  const char *program_interp;                    /* "axes", "traori", "traori_oriaxes" or "mixed": its passes' */
   int json, feed_given, seed_given;
   char extra[EXTRA_MAX][EXTRA_LEN];   /* "process.feed_mm_min=600" */
   char label[EXTRA_MAX][2 * EXTRA_LEN]; /* "--feed 600: process.feed_mm_min" */
@@ -185,9 +185,10 @@ static void print_table(const sim_machine *m, const sim_cli_opts *o, const sim_r
   if (o->program)
     printf("program  %s, %d G1 blocks in %d passes, %s %s, %s\n", o->program, o->program_blocks, r->npass,
            o->program_soft ? "SOFT" : "BRISK", o->program_ffw ? "FFWON" : "FFWOF",
-           !strcmp(o->program_interp, "traori") ? "TRAORI"
-           : !strcmp(o->program_interp, "axes") ? "machine axes"
-                                                  : "TRAORI and machine axes");
+           !strcmp(o->program_interp, "traori")           ? "TRAORI"
+           : !strcmp(o->program_interp, "traori_oriaxes") ? "TRAORI ORIAXES"
+           : !strcmp(o->program_interp, "axes")           ? "machine axes"
+                                                          : "passes interpolated differently");
   printf("piece    %s, %d passes, %d measuring points, feed %.0f mm/min, cutting time %.1f s, %s axes\n\n",
          piece_name(o->run.piece), r->npass, r->piece.npts, r->feed * 60e3, r->cut_time,
          o->run.ideal ? "ideal" : "servo-model");
@@ -303,9 +304,12 @@ static int load_program(sim_cli_opts *o, sim_machine *m, io_mpf_passes *passes) 
     o->program_blocks = passes->nblocks;
     o->program_soft = passes->soft;
     o->program_ffw = passes->ffw;
-    int ntr = 0;
-    for (int k = 0; k < passes->npass; k++) ntr += passes->pass[k].opts.interp == SIM_BLOCKS_TRAORI;
-    o->program_interp = ntr == passes->npass ? "traori" : (ntr ? "mixed" : "axes");
+    int n[3] = {0, 0, 0}; /* passes per interpolation: axes, TRAORI ORIVECT, TRAORI ORIAXES */
+    for (int k = 0; k < passes->npass; k++) n[passes->pass[k].opts.interp]++;
+    o->program_interp = n[0] == passes->npass   ? "axes"
+                        : n[1] == passes->npass ? "traori"
+                        : n[2] == passes->npass ? "traori_oriaxes"
+                                                : "mixed";
   }
   sim_toolpath_free(&tp);
   sim_piece_free(&pc);

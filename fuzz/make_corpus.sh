@@ -47,6 +47,7 @@ awk -F, 'NR <= 11 { if (NR == 1) { print "surface\tpoint\tzone\tdev (um)\tgeom_u
 
 "$bin" post --format mpf --piece circle >"$out/mpf/circle.mpf"
 "$bin" post --format mpf --traori --tol-mm 0.05 >"$out/mpf/s-traori.mpf"
+sed "s/ORIWKS ORIVECT/ORIWKS ORIAXES/" "$out/mpf/s-traori.mpf" >"$out/mpf/s-oriaxes.mpf"
 printf 'N10 G17 G71 G90 G500\nN20 S6000 M3 T1 D1\nN30 G1 X10 Y20 Z-200 A-5 B3 F600\nN40 G91 X5\nN50 G93 G1 X1 F100\nN60 M5\nN70 M30\n' \
   >"$out/mpf/small.mpf"
 

@@ -175,15 +175,21 @@ static int build_pass(builder *w, run r, int k, const double *d, const sim_block
                    "block along it", k + 1, k + 1);
   /* one interpolation for the pass, its blocks' (the first end is where the cut starts) */
   const io_mpf_block *b1 = &g->b[r.j0 + f + 1];
-  for (int i = f + 2; i <= l; i++)
-    if (g->b[r.j0 + i].traori != b1->traori)
-      return fail_at(w, &g->b[r.j0 + i], "%s: the cut of pass %d changes from %s (line %d) to %s: the simulation "
-                     "interpolates a pass one way, TRAORI or machine axes", b1->traori ? "TRAFOOF" : "TRAORI", k + 1,
+  for (int i = f + 2; i <= l; i++) {
+    const io_mpf_block *bi = &g->b[r.j0 + i];
+    if (bi->traori != b1->traori)
+      return fail_at(w, bi, "%s: the cut of pass %d changes from %s (line %d) to %s: the simulation interpolates a "
+                     "pass one way, TRAORI or machine axes", b1->traori ? "TRAFOOF" : "TRAORI", k + 1,
                      b1->traori ? "TRAORI" : "machine axes", b1->line, b1->traori ? "machine axes" : "TRAORI");
+    if (bi->traori && bi->oriaxes != b1->oriaxes)
+      return fail_at(w, bi, "%s: the cut of pass %d changes from %s (line %d) to %s: the simulation interpolates the "
+                     "orientation of a pass one way", bi->oriaxes ? "ORIAXES" : "ORIVECT", k + 1,
+                     b1->oriaxes ? "ORIAXES" : "ORIVECT", b1->line, bi->oriaxes ? "ORIAXES" : "ORIVECT");
+  }
   sim_blocks *b = &p->pass[k];
   int bad, rc = to_blocks(g, r.j0 + f, r.j0 + l, o, b, w->err);
   double dist;
-  if (!rc) b->opts.interp = b1->traori ? SIM_BLOCKS_TRAORI : SIM_BLOCKS_AXES;
+  if (!rc) b->opts.interp = !b1->traori ? SIM_BLOCKS_AXES : b1->oriaxes ? SIM_BLOCKS_TRAORI_AXES : SIM_BLOCKS_TRAORI;
   if (!rc) rc = sim_blocks_locate(path, b, p->allowed, &bad, &dist, w->err);
   if (rc) return rc;
   if (bad >= 0) /* cannot happen: every end was found on the pass above */
@@ -292,7 +298,7 @@ void io_mpf_passes_apply(io_mpf_passes *p, sim_machine *m) {
     m->prog.brisk = !p->soft;
   }
   int ntr = 0;
-  for (int k = 0; k < p->npass; k++) ntr += p->pass[k].opts.interp == SIM_BLOCKS_TRAORI;
+  for (int k = 0; k < p->npass; k++) ntr += p->pass[k].opts.interp != SIM_BLOCKS_AXES;
   int traori = ntr == p->npass;
   if (m->prog.traori != traori && (ntr == 0 || ntr == p->npass)) {
     add_notice(p, "%s: %s: the program cuts %s: the case's program.interpolation %s is replaced", file,

@@ -20,7 +20,7 @@ typedef struct reader {
   io_mpf_program *out;
   int cap, ncap;
   /* modal state */
-  int incremental, inverse_time, motion, traori, soft, ffw, cont, ended, moved;
+  int incremental, inverse_time, motion, traori, oriaxes, soft, ffw, cont, ended, moved;
   double feed_g94;        /* m/s, 0 until programmed */
   double ctol, otol;
   double q[SIM_NAXES];    /* current machine axes */
@@ -96,7 +96,9 @@ static int keyword(reader *r, const char *tok) {
   if (!strcmp(tok, "FFWOF")) return r->ffw = 0, DYN_OK;
   if (!strcmp(tok, "TRAORI")) return r->traori = 1, DYN_OK;
   if (!strcmp(tok, "TRAFOOF")) return r->traori = 0, DYN_OK;
-  if (!strcmp(tok, "ORIWKS") || !strcmp(tok, "ORIVECT")) return DYN_OK;
+  if (!strcmp(tok, "ORIVECT")) return r->oriaxes = 0, DYN_OK;
+  if (!strcmp(tok, "ORIAXES")) return r->oriaxes = 1, DYN_OK;
+  if (!strcmp(tok, "ORIWKS")) return DYN_OK;
   if (!strncmp(tok, "CYCLE832", 8))
     return fail(r, DYN_EPARSE, tok, "not modelled (program the tolerances with G642 and CTOL/OTOL instead)");
   return fail(r, DYN_EPARSE, tok, "not in the subset (docs/part-program.md, \"Reading a program\")");
@@ -244,7 +246,8 @@ static int block(reader *r, char *text) {
   for (int a = 0; a < SIM_NAXES; a++) any_axis |= w.has[a];
   if (!any_axis && !w.has_vec) return DYN_OK;
   if (r->motion < 0) return fail(r, DYN_EPARSE, w.word, "a motion without G0 or G1");
-  io_mpf_block b = {.line = r->line, .n = n, .motion = r->motion, .traori = r->traori, .soft = r->soft,
+  io_mpf_block b = {.line = r->line, .n = n, .motion = r->motion, .traori = r->traori, .oriaxes = r->oriaxes,
+                    .soft = r->soft,
                     .ffw = r->ffw, .cont = r->cont, .ctol = r->ctol, .otol = r->otol};
   if ((rc = end_pose(r, &w, &b)) || (rc = in_travel(r, &w, &b)) || (rc = feed_of(r, &w, &b))) return rc;
   memcpy(r->q, b.q, sizeof r->q);

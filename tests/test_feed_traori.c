@@ -157,7 +157,7 @@ static double nearest_axis(const sim_machine *m, const sim_traj *t, sim_vec3 a) 
   return best;
 }
 
-static void check_rounding(double otol_deg, int soft) {
+static void check_rounding(double otol_deg, int soft, int interp) {
   sim_machine m = base_machine();
   m.proc.feed = 300 / 6e4; /* 10 um per cycle: the samples resolve the rounding */
   double th = 0.5, ctol = 10e-6, otol = otol_deg * M_PI / 180;
@@ -165,6 +165,7 @@ static void check_rounding(double otol_deg, int soft) {
   sim_vec3 tip[3] = {{c.x - 0.04, c.y, 0}, c, {c.x + 0.04 * cos(th), c.y + 0.04 * sin(th), 0}};
   sim_vec3 ax[3] = {tilted(0, 0), tilted(6, 3), tilted(2, 12)};
   sim_blocks b = tool_blocks(&m, 3, tip, ax, ctol, otol);
+  b.opts.interp = interp;
   sim_vec3 t0 = sim_v3_unit(sim_v3_sub(tip[1], tip[0])), t1 = sim_v3_unit(sim_v3_sub(tip[2], tip[1]));
   sim_vec3 o0 = sim_v3_scale(sim_v3_sub(b.b[1].cl.axis, b.b[0].cl.axis), 1 / 0.04);
   sim_vec3 o1 = sim_v3_scale(sim_v3_sub(b.b[2].cl.axis, b.b[1].cl.axis), 1 / 0.04);
@@ -188,16 +189,45 @@ static void check_rounding(double otol_deg, int soft) {
   }
   double half = 0.5 * vmax * t.dt, near_o = nearest_axis(&m, &t, b.b[1].cl.axis);
   double half_o = half * fmax(sim_v3_norm(o0), sim_v3_norm(o1));
-  printf("TRAORI G642 %s, OTOL %.3f deg: rounding half-length %.4f mm; tip "
-         "nearest to the corner %.6f mm (closed "
-         "form %.6f, CTOL %.4f), tool axis %.3g rad (closed form %.3g, OTOL "
-         "%.3g)\n",
-         soft ? "SOFT" : "BRISK", otol_deg, d * 1e3, near * 1e3, want * 1e3, ctol * 1e3, near_o, want_o, otol);
+  printf("%s G642 %s, OTOL %.3f deg: rounding half-length %.4f mm; tip nearest to the corner %.6f mm (closed form "
+         "%.6f, CTOL %.4f), tool axis %.3g rad (closed form %.3g, OTOL %.3g)\n",
+         interp == SIM_BLOCKS_TRAORI ? "ORIVECT" : "ORIAXES", soft ? "SOFT" : "BRISK", otol_deg, d * 1e3, near * 1e3, want * 1e3, ctol * 1e3, near_o, want_o, otol);
   assert_true(want <= ctol * (1 + 1e-9) && d * dol / 4 <= otol * (1 + 1e-9));
   assert_true(near >= want * (1 - 1e-6) && near <= sqrt(want * want + half * half) * (1 + 1e-6));
-  /* the orientation's rounding is the parabola's to first order
-   * (docs/feed-planning.md) */
-  assert_true(near_o >= want_o * 0.97 && near_o <= sqrt(want_o * want_o + half_o * half_o) * 1.03);
+  /* the orientation's rounding is the parabola's to first order (docs/continuous-path.md); under ORIAXES that
+   * of the rotary axes, not checked here */
+  if (interp == SIM_BLOCKS_TRAORI) assert_true(near_o >= want_o * 0.97 && near_o <= sqrt(want_o * want_o + half_o * half_o) * 1.03);
+  sim_traj_free(&t);
+  sim_blocks_free(&b);
+}
+
+/* ORIAXES: the tool tip on its line as under ORIVECT, and the rotary axes
+ * at the tip's fraction of the block on the line between the block ends'
+ * (the closed form of linear axis interpolation), with G64 and under G642
+ * the tip's rounding at the parabola's distance from the corner. */
+static void test_oriaxes(void **state) {
+  (void)state;
+  sim_machine m = base_machine();
+  m.proc.feed = 1500 / 6e4;
+  sim_vec3 tip[3] = {{0.03, 0.01, 0}, {0.08, 0.03, -0.005}, {0.11, 0.08, -0.005}};
+  sim_vec3 ax[3] = {tilted(0, 0), tilted(8, 4), tilted(-2, 9)};
+  sim_blocks b = tool_blocks(&m, 3, tip, ax, 0, 0);
+  b.opts.interp = SIM_BLOCKS_TRAORI_AXES;
+  sim_traj t = plan(&m, &b, 1);
+  double off = 0, rot = 0;
+  int k = 1;
+  for (int i = 0; i < t.n; i++) {
+    const double *q = t.q + (size_t)i * SIM_NAXES;
+    sim_vec3 x, a;
+    sim_fk(&m.kin, q, &x, &a);
+    while (k < 2 && t.u[i] > b.b[k].u) k++;
+    double f, d = line_dist(x, b.b[k - 1].cl.tip, b.b[k].cl.tip, &f);
+    off = fmax(off, d);
+    for (int r = SIM_A; r <= SIM_B; r++)
+      rot = fmax(rot, fabs(q[r] - (b.b[k - 1].q[r] + f * (b.b[k].q[r] - b.b[k - 1].q[r]))));
+  }
+  printf("ORIAXES, G64: tip off its line %.3g m, rotary axes off their lines at the tip's fraction %.3g rad\n", off, rot);
+  assert_true(off < 1e-9 && rot < 1e-9);
   sim_traj_free(&t);
   sim_blocks_free(&b);
 }
@@ -210,7 +240,8 @@ static void check_rounding(double otol_deg, int soft) {
 static void test_rounding(void **state) {
   (void)state;
   for (int bind = 0; bind <= 1; bind++)
-    for (int soft = 0; soft <= 1; soft++) check_rounding(bind ? 0.003 : 0.05, soft);
+    for (int soft = 0; soft <= 1; soft++) check_rounding(bind ? 0.003 : 0.05, soft, SIM_BLOCKS_TRAORI);
+  check_rounding(0.05, 1, SIM_BLOCKS_TRAORI_AXES);
 }
 
 static double cut_time(const sim_machine *m, const sim_blocks *b, int soft) {
@@ -263,6 +294,7 @@ int main(void) {
       cmocka_unit_test(test_translation),
       cmocka_unit_test(test_on_lines),
       cmocka_unit_test(test_rounding),
+      cmocka_unit_test(test_oriaxes),
       cmocka_unit_test(test_monotone),
   };
   return cmocka_run_group_tests(tests, NULL, NULL);

@@ -457,6 +457,17 @@ static void test_traori_program(void **state) {
   char *mixed = subst(strdup(text), old, repl);
   expect_refused(mixed, "mx.mpf", &m, SIM_PIECE_S, "TRAFOOF: the cut of pass 1 changes from TRAORI (line");
   free(mixed);
+  /* ORIAXES: the passes planned so; ORIVECT in the middle of a pass refused */
+  char *oa = subst(strdup(text), "ORIWKS ORIVECT", "ORIWKS ORIAXES");
+  io_mpf_passes pa;
+  io_mpf_program ga;
+  if (passes_of(oa, "oa.mpf", &m, SIM_PIECE_S, &pa, &ga, &err)) fail_msg("%s", err.msg);
+  for (int k = 0; k < 2; k++) assert_int_equal(pa.pass[k].opts.interp, SIM_BLOCKS_TRAORI_AXES);
+  io_mpf_passes_free(&pa);
+  io_mpf_program_free(&ga);
+  char *oam = subst(oa, "\nN500 ", "\nN497 ORIVECT\nN500 ");
+  expect_refused(oam, "oam.mpf", &m, SIM_PIECE_S, "ORIVECT: the cut of pass 1 changes from ORIAXES (line");
+  free(oam);
   sim_result_free(&exact);
   sim_result_free(&got);
   io_mpf_passes_free(&p);

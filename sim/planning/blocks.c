@@ -38,6 +38,12 @@ void sim_blocks_pose(const sim_machine *m, int interp, const sim_block *a, const
     return;
   }
   *tip = sim_v3_lerp(a->cl.tip, b->cl.tip, s);
+  if (interp == SIM_BLOCKS_TRAORI_AXES) { /* ORIAXES: the orientation of the rotary axes' lines */
+    double q[SIM_NAXES];
+    for (int i = 0; i < SIM_NAXES; i++) q[i] = a->q[i] + s * (b->q[i] - a->q[i]);
+    sim_fk(&m->kin, q, NULL, axis);
+    return;
+  }
   /* great circle (ORIVECT): slerp of the unit axes */
   double c = fmax(-1.0, fmin(1.0, sim_v3_dot(a->cl.axis, b->cl.axis)));
   double th = acos(c);
@@ -167,8 +173,9 @@ static int next_block(const sim_machine *m, const sim_kin_cache *kc, const sim_p
 }
 
 static int check_opts(const sim_blocks_opts *o, dyn_err *err) {
-  if (o->interp != SIM_BLOCKS_AXES && o->interp != SIM_BLOCKS_TRAORI)
-    return dyn_err_set(err, DYN_EINVAL, "blocks: interpolation %d (allowed axes 0, traori 1)", o->interp);
+  if (o->interp != SIM_BLOCKS_AXES && o->interp != SIM_BLOCKS_TRAORI && o->interp != SIM_BLOCKS_TRAORI_AXES)
+    return dyn_err_set(err, DYN_EINVAL, "blocks: interpolation %d (allowed axes 0, traori 1, traori with oriaxes 2)",
+                       o->interp);
   if (!(o->tol > 0 && o->tol < 1e-2) || !(o->otol > 0 && o->otol < 0.2) || !(o->max_len > 0 && o->max_len <= 1))
     return dyn_err_set(err, DYN_EINVAL,
                        "blocks: tolerance %g mm, orientation %g deg, block length %g mm (allowed 0 < tol < 10 mm, "

@@ -48,7 +48,7 @@ static int block_geometry(feed_ws *w, double *rate, dyn_err *err) {
     rate[k] = b[k].feed > 0 ? b[k].feed : w->feed;
     w->vcap = dmax(w->vcap, rate[k]);
   }
-  return w->blk->opts.interp == SIM_BLOCKS_TRAORI ? feed_traori_blocks(w, err) : DYN_OK;
+  return w->blk->opts.interp != SIM_BLOCKS_AXES ? feed_traori_blocks(w, err) : DYN_OK;
 }
 
 /* dq/ds of axis ax at the start (end 0) or end (end 1) of block k; the

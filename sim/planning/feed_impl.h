@@ -129,7 +129,7 @@ int feed_blocks_exact_stop(const sim_machine *m, const sim_blocks *b, int k);
 
 /* sim/planning/feed_traori.c: blocks under TRAORI, whose axes follow the
  * inverse kinematics of the tool tip's line and the orientation's great
- * circle (docs/feed-planning.md, "TRAORI blocks"). */
+ * circle (docs/continuous-path.md, "TRAORI programs"). */
 enum { FEED_TG_START = 0, FEED_TG_END = 1, FEED_TG_MAX = 2, FEED_TG_CURV = 3, FEED_TG_N = 4 };
 #define FEED_TRAORI_NSUB 8 /* intervals per block on which the axes' derivatives are taken */
 static inline const double *feed_tg(const feed_ws *w, int k, int which) {

@@ -1,7 +1,7 @@
-/* G1 blocks under TRAORI (docs/feed-planning.md, "TRAORI blocks"): the
+/* G1 blocks under TRAORI (docs/continuous-path.md, "TRAORI programs"): the
  * control interpolates the tool tip on the straight line between the block
  * ends and the tool axis on the great circle between their orientations
- * (ORIVECT), in the workpiece frame, and transforms every interpolation
+ * (ORIVECT; under ORIAXES the rotary axes on their lines), in the workpiece frame, and transforms every interpolation
  * cycle's pose into machine axes. The axes then move on a curve, not a line:
  * the planner takes, per block, their derivatives along the tool-tip chord s
  * from the inverse kinematics at FEED_TRAORI_NSUB + 1 points (the start and
@@ -37,7 +37,7 @@ static int block_points(const feed_ws *w, int k, double q[][SIM_NAXES], dyn_err 
   for (int ax = 0; ax < SIM_NAXES; ax++) q[0][ax] = b[k - 1].q[ax], q[n][ax] = b[k].q[ax];
   for (int j = 1; j < n; j++) {
     sim_vec3 tip, axis;
-    sim_blocks_pose(w->m, SIM_BLOCKS_TRAORI, &b[k - 1], &b[k], (double)j / n, &tip, &axis);
+    sim_blocks_pose(w->m, w->blk->opts.interp, &b[k - 1], &b[k], (double)j / n, &tip, &axis);
     int rc = ik_at(w, tip, axis, q[j - 1], q[j], w->s_end[k - 1] + (w->s_end[k] - w->s_end[k - 1]) * j / n, err);
     if (rc) return rc;
   }
@@ -98,6 +98,16 @@ static void rounding_pose(const feed_ws *w, int j, double s, sim_vec3 *tip, sim_
   sim_vec3 t1 = sim_v3_scale(sim_v3_sub(b[j + 1].cl.tip, b[j].cl.tip), 1 / l1);
   *tip =
       sim_v3_add(b[j].cl.tip, sim_v3_add(sim_v3_scale(t0, x - d), sim_v3_scale(sim_v3_sub(t1, t0), x * x / (4 * d))));
+  if (w->blk->opts.interp == SIM_BLOCKS_TRAORI_AXES) {
+    /* ORIAXES: the rotary axes on the parabola tangent to their two lines, the tool axis theirs */
+    double q[SIM_NAXES] = {0};
+    for (int ax = SIM_A; ax <= SIM_B; ax++) {
+      double g0 = (b[j].q[ax] - b[j - 1].q[ax]) / l0, g1 = (b[j + 1].q[ax] - b[j].q[ax]) / l1;
+      q[ax] = b[j].q[ax] + (x - d) * g0 + x * x * (g1 - g0) / (4 * d);
+    }
+    sim_fk(&w->m->kin, q, NULL, axis);
+    return;
+  }
   sim_vec3 do_ = sim_v3_sub(orient_rate(w, j + 1, 0), orient_rate(w, j, 1)), a0, a1, tmp;
   sim_blocks_pose(w->m, SIM_BLOCKS_TRAORI, &b[j - 1], &b[j], (s - w->s_end[j - 1]) / l0, &tmp, &a0);
   sim_blocks_pose(w->m, SIM_BLOCKS_TRAORI, &b[j], &b[j + 1], (s - w->s_end[j]) / l1, &tmp, &a1);
@@ -116,7 +126,7 @@ int feed_traori_position(const feed_ws *w, double s, int k, const double *q_prev
   } else {
     double f = (s - w->s_end[k - 1]) / (w->s_end[k] - w->s_end[k - 1]);
     f = f < 0 ? 0 : (f > 1 ? 1 : f);
-    sim_blocks_pose(w->m, SIM_BLOCKS_TRAORI, &b[k - 1], &b[k], f, &tip, &axis);
+    sim_blocks_pose(w->m, w->blk->opts.interp, &b[k - 1], &b[k], f, &tip, &axis);
   }
   return ik_at(w, tip, axis, q_prev ? q_prev : b[k - 1].q, q, s, err);
 }

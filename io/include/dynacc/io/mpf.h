@@ -42,7 +42,7 @@ int io_mpf_write(FILE *out, const sim_machine *m, const sim_piece *pc, int npass
 /* ---- reading a part program (io/mpf_read.c) -------------------------------
  * The documented subset (docs/part-program.md, "Reading a program"): N, G0,
  * G1, G90, G91, G93, G94, F, X Y Z A B, TRAORI / TRAFOOF with A3 B3 C3,
- * ORIWKS, ORIVECT, G64, G642 with CTOL / OTOL, SOFT, BRISK, FFWON, FFWOF,
+ * ORIWKS, ORIVECT, ORIAXES, G64, G642 with CTOL / OTOL, SOFT, BRISK, FFWON, FFWOF,
  * M30, `;` comments. Words that do not change the motion (S, M3, M5, T, D,
  * G17, G71, G40, G500, G54) are accepted with a notice; anything else is
  * refused with FILE:LINE and the word. */
@@ -57,6 +57,7 @@ typedef struct io_mpf_block {
   double q[SIM_NAXES];   /* end position of the machine axes, m and rad (under TRAORI from the inverse kinematics) */
   sim_cl cl;             /* end pose: tool tip (m) and unit tool axis in the workpiece frame */
   int traori;            /* 1: under TRAORI (tip and orientation interpolated in the workpiece frame) */
+  int oriaxes;           /* under TRAORI: 1 ORIAXES (the rotary axes linear), 0 ORIVECT (great circle) */
   int inverse_time;      /* 1: G93, feed is 1 / block time in 1/s; 0: G94, feed in m/s */
   double feed;           /* 1/s or m/s; 0 for G0 */
   int soft, ffw;         /* SOFT (else BRISK), FFWON (else FFWOF) */

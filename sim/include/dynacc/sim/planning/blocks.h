@@ -8,7 +8,10 @@
  *   SIM_BLOCKS_TRAORI  the tool tip moves on the straight line between block
  *                      ends in the workpiece frame and the tool axis turns
  *                      on the great circle between the two orientations
- *                      (TRAORI with ORIVECT).
+ *                      (TRAORI with ORIVECT);
+ *   SIM_BLOCKS_TRAORI_AXES  the tool tip on that line, the rotary axes A, B
+ *                      linear between the block ends' and the tool axis
+ *                      theirs (TRAORI with ORIAXES).
  * A block is accepted when every interpolated point of it is within `tol` of
  * the path's tool-tip curve and its tool axis within `otol` of the path's at
  * the nearest point; blocks are as long as that allows (and max_len). */
@@ -22,14 +25,14 @@
 extern "C" {
 #endif
 
-enum { SIM_BLOCKS_AXES = 0, SIM_BLOCKS_TRAORI = 1 };
+enum { SIM_BLOCKS_AXES = 0, SIM_BLOCKS_TRAORI = 1, SIM_BLOCKS_TRAORI_AXES = 2 };
 
 #define SIM_BLOCKS_TOL_DEFAULT 5e-6      /* m: 0.005 mm, a typical finishing chord tolerance */
 #define SIM_BLOCKS_OTOL_DEFAULT 8.7266e-4 /* rad: 0.05 deg */
 #define SIM_BLOCKS_MAX_LEN_DEFAULT 10e-3 /* m */
 
 typedef struct sim_blocks_opts {
-  int interp;     /* SIM_BLOCKS_AXES (default) or SIM_BLOCKS_TRAORI */
+  int interp;     /* SIM_BLOCKS_AXES (default), SIM_BLOCKS_TRAORI or SIM_BLOCKS_TRAORI_AXES */
   double tol;     /* m, tool-tip chord tolerance, > 0 */
   double otol;    /* rad, tool-axis tolerance, > 0 */
   double max_len; /* m, longest tool-tip chord of a block, > 0 */
@@ -67,9 +70,10 @@ int sim_blocks_build(const sim_machine *m, const sim_path *p, const sim_blocks_o
 void sim_blocks_free(sim_blocks *b);
 
 /* The pose at fraction s of the block from a to b as the control
- * interpolates it (interp: SIM_BLOCKS_AXES or SIM_BLOCKS_TRAORI): *tip (m)
- * and the unit *axis. s outside 0 .. 1 extends the block: its line, and
- * under TRAORI the great circle of its orientations. */
+ * interpolates it (interp: SIM_BLOCKS_AXES, SIM_BLOCKS_TRAORI or
+ * SIM_BLOCKS_TRAORI_AXES): *tip (m) and the unit *axis. s outside 0 .. 1
+ * extends the block: its line, under TRAORI the great circle of its
+ * orientations, under ORIAXES the rotary axes' lines. */
 void sim_blocks_pose(const sim_machine *m, int interp, const sim_block *a, const sim_block *b, double s,
                      sim_vec3 *tip, sim_vec3 *axis);
 
