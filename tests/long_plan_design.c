@@ -10,17 +10,11 @@
 #include <string.h>
 
 #include "testutil.h"
+#include "fixtures.h"
 
 #include "dynacc/io/case.h"
 #include "dynacc/ident/plan_design.h"
 #include "dynacc/sim/simulate.h"
-
-static sim_machine default_machine(void) {
-  sim_machine m;
-  dyn_err err;
-  assert_int_equal(io_case_load_embedded("default.yaml", &m, &err), DYN_OK);
-  return m;
-}
 
 static void run_plan(const sim_machine *m, const sim_mpoint *pts, int n, sim_result *r) {
   sim_run_opts o;
@@ -36,7 +30,7 @@ static void run_plan(const sim_machine *m, const sim_mpoint *pts, int n, sim_res
 /* Candidate plan (coarse) vs default plan; Jacobian vs secant; threads. */
 static void test_candidates_and_jacobian(void **state) {
   (void)state;
-  sim_machine m = default_machine();
+  sim_machine m = tu_default_machine();
   dyn_err err;
   sim_piece pc;
   ident_pd_cands c;
@@ -88,7 +82,7 @@ static void test_candidates_and_jacobian(void **state) {
 /* The design of all 25 servo unknowns on a 10 mm grid. */
 static void test_design_beats_default(void **state) {
   (void)state;
-  sim_machine m = default_machine();
+  sim_machine m = tu_default_machine();
   dyn_err err;
   dyn_err_clear(&err);
   ident_set s;

@@ -12,16 +12,10 @@
 #include <unistd.h>
 
 #include "testutil.h"
+#include "fixtures.h"
 
 #include "dynacc/io/case.h"
 #include "dynacc/io/sens_cache.h"
-
-static sim_machine default_machine(void) {
-  sim_machine m;
-  dyn_err err;
-  assert_int_equal(io_case_load_embedded("default.yaml", &m, &err), DYN_OK);
-  return m;
-}
 
 static void assert_same_table(const sim_sens_table *a, const sim_sens_table *b) {
   assert_int_equal(a->npts, b->npts);
@@ -40,7 +34,7 @@ static const sim_sens_row *row(const sim_sens_table *t, int axis, int mode) {
 
 static void test_threads_cache_physics(void **state) {
   (void)state;
-  sim_machine m = default_machine();
+  sim_machine m = tu_default_machine();
   sim_sens_opts o;
   sim_sens_opts_init(&o);
   dyn_err err;
@@ -91,7 +85,7 @@ static void test_threads_cache_physics(void **state) {
  * piece the affected zones differ from axis to axis. */
 static void test_cone_vs_s(void **state) {
   (void)state;
-  sim_machine m = default_machine();
+  sim_machine m = tu_default_machine();
   sim_sens_opts o;
   sim_sens_opts_init(&o);
   o.piece = SIM_PIECE_CONE;

@@ -22,13 +22,6 @@
 #define MARGIN 0.99
 #define SHARE_A 0.75
 
-static sim_machine base_machine(void) {
-  sim_machine m;
-  dyn_err err;
-  if (io_case_load_embedded("default.yaml", &m, &err)) fail_msg("default case: %s", err.msg);
-  return m;
-}
-
 /* Blocks through the points (x, y) of the X-Y plane: the machine axes X, Y
  * and the tool tip equal them, the other axes stand; u = chord length. */
 static sim_blocks xy_blocks(int n, const double *x, const double *y, double ctol) {
@@ -78,7 +71,7 @@ static sim_blocks corner(double theta, double ctol) {
  * smallest over X (delta g = cos theta - 1) and Y (sin theta). */
 static void test_corner_kink(void **state) {
   (void)state;
-  sim_machine m = base_machine();
+  sim_machine m = tu_default_machine();
   m.proc.feed = 5000 / 6e4;
   const double thetas[] = {0.02, 0.1, 0.5, 1.5};
   for (size_t i = 0; i < sizeof thetas / sizeof thetas[0]; i++) {
@@ -103,7 +96,7 @@ static void test_corner_kink(void **state) {
 /* MD32310 = 1: only tangential transitions at speed; a kink stops the path. */
 static void test_corner_no_overload(void **state) {
   (void)state;
-  sim_machine m = base_machine();
+  sim_machine m = tu_default_machine();
   for (int ax = 0; ax < SIM_NAXES; ax++) m.axis[ax].accel_ovl = 1;
   sim_blocks b = corner(0.1, 0);
   sim_traj t = plan(&m, &b, 1);
@@ -118,7 +111,7 @@ static void test_corner_no_overload(void **state) {
  * |delta g_i|). The deviation from the corner is d |delta t| / 4 = CTOL. */
 static void test_corner_rounding(void **state) {
   (void)state;
-  sim_machine m = base_machine();
+  sim_machine m = tu_default_machine();
   m.proc.feed = 5000 / 6e4;
   double th = 0.5, ctol = 0.01e-3, dt = m.ctl.ipo_cycle, dtl = 2 * sin(th / 2);
   double d = fmin(0.05, 4 * ctol / dtl), dg[2] = {1 - cos(th), sin(th)};
@@ -170,7 +163,7 @@ static sim_blocks polygon(int nseg, double r, double turns, double ctol) {
 
 static void test_polygon(void **state) {
   (void)state;
-  sim_machine m = base_machine();
+  sim_machine m = tu_default_machine();
   m.proc.feed = 3000 / 6e4;
   double r = 0.05, dt = m.ctl.ipo_cycle;
   const int nseg[] = {64, 512, 4096, 20000};
@@ -201,7 +194,7 @@ static void test_polygon(void **state) {
  * until a block lasts less than a cycle (v = L / dt). */
 static void test_polygon_rounding(void **state) {
   (void)state;
-  sim_machine m = base_machine();
+  sim_machine m = tu_default_machine();
   m.proc.feed = 18000 / 6e4;
   m.ctl.lookahead_blocks = 100000; /* the look-ahead sees the whole circle */
   double r = 0.02, ctol = 0.02e-3, amin = fmin(m.axis[SIM_X].amax, m.axis[SIM_Y].amax), dt = m.ctl.ipo_cycle;
@@ -228,7 +221,7 @@ static void test_polygon_rounding(void **state) {
  * v <= sqrt(2 a (la - 1) L) at a block's end, a = margin amax. */
 static void test_lookahead(void **state) {
   (void)state;
-  sim_machine m = base_machine();
+  sim_machine m = tu_default_machine();
   m.proc.feed = 20000 / 6e4;
   double len = 0.2e-3, x[401], y[401];
   for (int k = 0; k <= 400; k++) x[k] = k * len, y[k] = 0;
@@ -334,7 +327,7 @@ static double uniform(unsigned *st) {
 
 static void test_monotone(void **state) {
   (void)state;
-  sim_machine m0 = base_machine();
+  sim_machine m0 = tu_default_machine();
   m0.proc.feed = 3000 / 6e4;
   sim_blocks b = wavy_blocks(400);
   unsigned st = 12345;

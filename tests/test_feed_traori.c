@@ -28,13 +28,6 @@
 #include "dynacc/sim/planning/blocks.h"
 #include "dynacc/sim/planning/feed.h"
 
-static sim_machine base_machine(void) {
-  sim_machine m;
-  dyn_err err;
-  if (io_case_load_embedded("default.yaml", &m, &err)) fail_msg("default case: %s", err.msg);
-  return m;
-}
-
 /* TRAORI blocks through the poses (tip[k], axis[k]), axes by the inverse
  * kinematics; u = chord length. */
 static sim_blocks tool_blocks(const sim_machine *m, int n, const sim_vec3 *tip, const sim_vec3 *axis, double ctol,
@@ -73,7 +66,7 @@ static sim_vec3 tilted(double deg_x, double deg_y) {
 /* Constant orientation: the same motion as the machine-axis lines. */
 static void test_translation(void **state) {
   (void)state;
-  sim_machine m = base_machine();
+  sim_machine m = tu_default_machine();
   m.proc.feed = 3000 / 6e4;
   sim_vec3 tip[4] = {
       {0.04, 0.02, 0}, {0.09, 0.02, 0}, {0.09 + 0.05 * cos(0.5), 0.02 + 0.05 * sin(0.5), -0.01}, {0.12, 0.09, -0.01}};
@@ -108,14 +101,20 @@ static double line_dist(sim_vec3 x, sim_vec3 p0, sim_vec3 p1, double *f) {
   return sim_v3_norm(sim_v3_sub(x, sim_v3_add(p0, sim_v3_scale(d, *f))));
 }
 
+/* Two G64 blocks of 50 mm over which the tool turns by up to 12 deg, at 1500 mm/min. */
+static sim_blocks turning_blocks(sim_machine *m) {
+  *m = tu_default_machine();
+  m->proc.feed = 1500 / 6e4;
+  sim_vec3 tip[3] = {{0.03, 0.01, 0}, {0.08, 0.03, -0.005}, {0.11, 0.08, -0.005}};
+  sim_vec3 ax[3] = {tilted(0, 0), tilted(8, 4), tilted(-2, 9)};
+  return tool_blocks(m, 3, tip, ax, 0, 0);
+}
+
 /* The tool turning by 12 deg over two G64 blocks. */
 static void test_on_lines(void **state) {
   (void)state;
-  sim_machine m = base_machine();
-  m.proc.feed = 1500 / 6e4;
-  sim_vec3 tip[3] = {{0.03, 0.01, 0}, {0.08, 0.03, -0.005}, {0.11, 0.08, -0.005}};
-  sim_vec3 ax[3] = {tilted(0, 0), tilted(8, 4), tilted(-2, 9)};
-  sim_blocks b = tool_blocks(&m, 3, tip, ax, 0, 0);
+  sim_machine m;
+  sim_blocks b = turning_blocks(&m);
   double worst[2] = {0, 0}, worst_plane = 0, worst_frac = 0;
   for (int interp = SIM_BLOCKS_TRAORI; interp >= SIM_BLOCKS_AXES; interp--) {
     b.opts.interp = interp;
@@ -158,7 +157,7 @@ static double nearest_axis(const sim_machine *m, const sim_traj *t, sim_vec3 a) 
 }
 
 static void check_rounding(double otol_deg, int soft, int interp) {
-  sim_machine m = base_machine();
+  sim_machine m = tu_default_machine();
   m.proc.feed = 300 / 6e4; /* 10 um per cycle: the samples resolve the rounding */
   double th = 0.5, ctol = 10e-6, otol = otol_deg * M_PI / 180;
   sim_vec3 c = {0.07, 0.03, 0};
@@ -207,11 +206,8 @@ static void check_rounding(double otol_deg, int soft, int interp) {
  * the tip's rounding at the parabola's distance from the corner. */
 static void test_oriaxes(void **state) {
   (void)state;
-  sim_machine m = base_machine();
-  m.proc.feed = 1500 / 6e4;
-  sim_vec3 tip[3] = {{0.03, 0.01, 0}, {0.08, 0.03, -0.005}, {0.11, 0.08, -0.005}};
-  sim_vec3 ax[3] = {tilted(0, 0), tilted(8, 4), tilted(-2, 9)};
-  sim_blocks b = tool_blocks(&m, 3, tip, ax, 0, 0);
+  sim_machine m;
+  sim_blocks b = turning_blocks(&m);
   b.opts.interp = SIM_BLOCKS_TRAORI_AXES;
   sim_traj t = plan(&m, &b, 1);
   double off = 0, rot = 0;

@@ -30,17 +30,11 @@
 #include <time.h>
 
 #include "testutil.h"
+#include "fixtures.h"
 
 #include "dynacc/io/case.h"
 #include "dynacc/sim/simulate.h"
 #include "dynacc/sim/studies/sensitivity.h"
-
-static sim_machine default_machine(void) {
-  sim_machine m;
-  dyn_err err;
-  if (io_case_load_embedded("default.yaml", &m, &err)) fail_msg("default.yaml: %s", err.msg);
-  return m;
-}
 
 
 static void field_name(const sim_param_desc *d, int axis, char *buf, size_t n) {
@@ -224,7 +218,7 @@ static int sel_kin(const sim_param_desc *d, int axis) {
 
 static void test_s_piece(void **state) {
   (void)state;
-  sim_machine nom = default_machine();
+  sim_machine nom = tu_default_machine();
   sim_run_opts o;
   sim_run_opts_init(&o);
   o.reuse_motion = 1; /* a servo-stage field missing from the kept motion's key shows as a stale motion */
@@ -243,7 +237,7 @@ static void test_s_piece(void **state) {
 
 static void test_cone(void **state) {
   (void)state;
-  sim_machine nom = default_machine();
+  sim_machine nom = tu_default_machine();
   nom.cone.bottom_diameter = 40e-3; /* a shorter run: 14 s of cut instead of 24 s */
   nom.cone.height = 10e-3;
   sim_run_opts o;
@@ -256,7 +250,7 @@ static void test_cone(void **state) {
 /* the circle's ramp reads kv of X, Y, Z: in its plan key, not in the others' */
 static void test_circle(void **state) {
   (void)state;
-  sim_machine nom = default_machine();
+  sim_machine nom = tu_default_machine();
   nom.circle.radius = 10e-3; /* a shorter run */
   sim_run_opts o;
   sim_run_opts_init(&o);
@@ -271,7 +265,7 @@ static void test_circle(void **state) {
  * again through them. */
 static void test_post_kin(void **state) {
   (void)state;
-  sim_machine nom = default_machine();
+  sim_machine nom = tu_default_machine();
   sim_kinematics post = nom.kin;
   sim_run_opts o;
   sim_run_opts_init(&o);
@@ -292,7 +286,7 @@ static void test_post_kin(void **state) {
  * other (recorded-only, evaluation-only). */
 static void test_sens_key(void **state) {
   (void)state;
-  sim_machine nom = default_machine();
+  sim_machine nom = tu_default_machine();
   sim_sens_opts so;
   sim_sens_opts_init(&so);
   char k0[17], k[17];

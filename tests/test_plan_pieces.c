@@ -13,6 +13,7 @@
 #include <string.h>
 
 #include "testutil.h"
+#include "fixtures.h"
 
 #include "dynacc/io/case.h"
 #include "dynacc/sim/planning/feed.h"
@@ -95,16 +96,9 @@ static reached check_piece(const sim_machine *m, int kind, const char *what) {
   return r;
 }
 
-static sim_machine default_machine(void) {
-  sim_machine m;
-  dyn_err err;
-  assert_int_equal(io_case_load_embedded("default.yaml", &m, &err), DYN_OK);
-  return m;
-}
-
 static void test_default_limits(void **state) {
   (void)state;
-  sim_machine m = default_machine();
+  sim_machine m = tu_default_machine();
   check_piece(&m, SIM_PIECE_S, "S piece");
   check_piece(&m, SIM_PIECE_CONE, "cone");
   check_piece(&m, SIM_PIECE_CIRCLE, "circle");
@@ -119,7 +113,7 @@ static void test_default_limits(void **state) {
  * at the programmed feed. */
 static void test_binding_limits(void **state) {
   (void)state;
-  sim_machine m = default_machine();
+  sim_machine m = tu_default_machine();
   dyn_err err;
   const char *sets[] = {"A.accel=0.002", "B.accel=0.002", "A.jerk=0.02", "B.jerk=0.02",
                         "X.jerk=0.05",   "Y.jerk=0.05",   "X.accel=0.02", "Y.accel=0.02"};

@@ -25,13 +25,6 @@ typedef struct ref_result {
   double cut_time;
 } ref_result;
 
-static sim_machine default_machine(void) {
-  sim_machine m;
-  dyn_err err;
-  if (io_case_load_embedded("default.yaml", &m, &err)) fail_msg("default.yaml: %s", err.msg);
-  return m;
-}
-
 /* The forward model from the stage functions: every pass planned, run
  * through the servo, cut with the setpoints (geom) and the actual motion. */
 static void reference_run(const sim_machine *m, ref_result *out) {
@@ -86,7 +79,7 @@ static void run_prepared(sim_prepared *p, const sim_machine *m, sim_result *r) {
  * object, each against the stage-by-stage model; sim_run too. */
 static void test_prepared_equals_stages(void **state) {
   (void)state;
-  sim_machine nom = default_machine(), kv = nom, acc = nom;
+  sim_machine nom = tu_default_machine(), kv = nom, acc = nom;
   kv.axis[SIM_X].kv *= 0.9;
   acc.axis[SIM_A].amax *= 0.6;
   ref_result ref_nom, ref_kv, ref_acc;
@@ -132,7 +125,7 @@ static void test_prepared_equals_stages(void **state) {
 static void test_prepared_threads(void **state) {
   (void)state;
   sim_machine m[4];
-  m[0] = m[1] = m[2] = m[3] = default_machine();
+  m[0] = m[1] = m[2] = m[3] = tu_default_machine();
   m[1].axis[SIM_Y].kv *= 0.9;
   m[2].axis[SIM_B].jmax *= 0.6;
   m[3].axis[SIM_B].jmax *= 0.6;
@@ -161,7 +154,7 @@ static void test_prepared_threads(void **state) {
 /* Geometry the tool path depends on: refused, never a stale path. */
 static void test_prepared_refuses_geometry(void **state) {
   (void)state;
-  sim_machine nom = default_machine(), kin = nom, cut = nom;
+  sim_machine nom = tu_default_machine(), kin = nom, cut = nom;
   kin.kin.wp_origin.x += 1e-3;
   cut.proc.cutter_diameter += 1e-3;
   dyn_err err;

@@ -9,18 +9,12 @@
 #include <string.h>
 
 #include "testutil.h"
+#include "fixtures.h"
 
 #include "studies/sens_impl.h"
 #include "dynacc/io/case.h"
 #include "dynacc/sim/geometry/kin.h"
 #include "dynacc/sim/geometry/piece.h"
-
-static sim_machine default_machine(void) {
-  sim_machine m;
-  dyn_err err;
-  assert_int_equal(io_case_load_embedded("default.yaml", &m, &err), DYN_OK);
-  return m;
-}
 
 /* cases/reference/paper-kpp-rows.csv: the source's Kpp -10 % rows (um) and the
  * zones it calls affected (C = C1+C2, E = E1+E2). */
@@ -52,7 +46,7 @@ static void test_rule_reproduces_paper(void **state) {
 
 static void test_modes_apply(void **state) {
   (void)state;
-  sim_machine m = default_machine(), c;
+  sim_machine m = tu_default_machine(), c;
   sim_sens_opts o;
   sim_sens_opts_init(&o);
   dyn_err err;
@@ -80,7 +74,7 @@ static void test_modes_apply(void **state) {
  * point's distance from the axis. */
 static void test_rotary_backlash_angle(void **state) {
   (void)state;
-  sim_machine m = default_machine(), c;
+  sim_machine m = tu_default_machine(), c;
   sim_sens_opts o;
   sim_sens_opts_init(&o);
   dyn_err err;
@@ -111,7 +105,7 @@ static void test_rotary_backlash_angle(void **state) {
  * zone z by (r + 1) * (z + 1) um, and boundary points by 5 um more. */
 static void test_fill(void **state) {
   (void)state;
-  sim_machine m = default_machine();
+  sim_machine m = tu_default_machine();
   dyn_err err;
   sim_piece pc;
   assert_int_equal(sim_piece_build(&m, SIM_PIECE_S, &pc, &err), DYN_OK);
@@ -155,7 +149,7 @@ static void test_fill(void **state) {
 
 static void test_key(void **state) {
   (void)state;
-  sim_machine m = default_machine(), m2 = m;
+  sim_machine m = tu_default_machine(), m2 = m;
   sim_sens_opts o;
   sim_sens_opts_init(&o);
   char k1[17], k2[17];

@@ -23,6 +23,13 @@ int tu_default_s_piece(sim_piece *pc) {
   return 0;
 }
 
+sim_machine tu_default_machine(void) {
+  sim_machine m;
+  dyn_err err;
+  if (io_case_load_embedded("default.yaml", &m, &err)) fail_msg("default.yaml: %s", err.msg);
+  return m;
+}
+
 void tu_piece_load(int kind, sim_machine *m, sim_piece *pc, sim_toolpath *tp) {
   dyn_err err = {0};
   memset(pc, 0, sizeof *pc);

@@ -6,6 +6,10 @@
 #include "dynacc/sim/geometry/piece.h"
 #include "dynacc/sim/geometry/toolpath.h"
 
+/* The embedded default case; fails the running test with the message on an
+ * error. */
+sim_machine tu_default_machine(void);
+
 /* The embedded default case, its piece of the given kind and the tool path;
  * fails the running test with the message on any error. Free with
  * tu_piece_free. */
