@@ -53,13 +53,6 @@ static double min_speed(const sim_traj *t, double u0, double u1) {
   return v;
 }
 
-static sim_traj plan(const sim_machine *m, const sim_blocks *b, int soft) {
-  sim_traj t;
-  dyn_err err;
-  if (sim_feed_plan_blocks(m, b, m->proc.feed, soft, m->ctl.ipo_cycle, &t, &err)) fail_msg("plan: %s", err.msg);
-  return t;
-}
-
 /* Two 100 mm blocks, +X then turned by theta. */
 static sim_blocks corner(double theta, double ctol) {
   double x[3] = {0, 0.1, 0.1 + 0.1 * cos(theta)}, y[3] = {0, 0, 0.1 * sin(theta)};
@@ -81,7 +74,7 @@ static void test_corner_kink(void **state) {
     double want = fmin(m.proc.feed, fmin(vx, vy));
     for (int soft = 0; soft <= 1; soft++) {
       sim_blocks b = corner(th, 0);
-      sim_traj t = plan(&m, &b, soft);
+      sim_traj t = tu_plan_blocks(&m, &b, soft);
       double got = min_speed(&t, 0.1 - 1e-3, 0.1 + 1e-3);
       printf("kink %.2f rad %s: corner speed %.4f mm/s, closed form %.4f mm/s\n", th, soft ? "SOFT" : "BRISK",
              got * 1e3, want * 1e3);
@@ -99,7 +92,7 @@ static void test_corner_no_overload(void **state) {
   sim_machine m = tu_default_machine();
   for (int ax = 0; ax < SIM_NAXES; ax++) m.axis[ax].accel_ovl = 1;
   sim_blocks b = corner(0.1, 0);
-  sim_traj t = plan(&m, &b, 1);
+  sim_traj t = tu_plan_blocks(&m, &b, 1);
   assert_true(min_speed(&t, 0.1 - 1e-5, 0.1 + 1e-5) < 1e-3 * m.proc.feed);
   sim_traj_free(&t);
   sim_blocks_free(&b);
@@ -124,7 +117,7 @@ static void test_corner_rounding(void **state) {
       if (soft) want = fmin(want, sqrt(MARGIN * jt * dt * 2 * d / dg[ax]));
     }
     sim_blocks b = corner(th, ctol);
-    sim_traj t = plan(&m, &b, soft);
+    sim_traj t = tu_plan_blocks(&m, &b, soft);
     double got = min_speed(&t, 0.1 - d, 0.1 + d);
     /* the deviation of the commanded tool tip from the corner point */
     double dev = DBL_MAX;
@@ -174,7 +167,7 @@ static void test_polygon(void **state) {
                               m.axis[SIM_Y].amax * (m.axis[SIM_Y].accel_ovl - 1)) * dt / dg;
     double want = fmin(m.proc.feed, fmin(vk, len / dt));
     sim_blocks b = polygon(n, r, 3, 0);
-    sim_traj t = plan(&m, &b, 1);
+    sim_traj t = tu_plan_blocks(&m, &b, 1);
     /* the second turn: steady */
     double s_turn = b.b[b.n - 1].u / 3, got = min_speed(&t, s_turn, 2 * s_turn);
     printf("polygon N %d (block %.4f mm): speed %.3f mm/s, kink %.3f, one block per cycle %.3f, feed %.3f\n", n,
@@ -205,7 +198,7 @@ static void test_polygon_rounding(void **state) {
     double len = 2 * r * sin(M_PI / n), dg = 2 * sin(M_PI / n), d = fmin(len / 2, 4 * ctol / dg);
     double want = fmin(fmin(m.proc.feed, len / dt), sqrt(SHARE_A * MARGIN * amin * 2 * d / dg));
     sim_blocks b = polygon(n, r, 3, ctol);
-    sim_traj t = plan(&m, &b, 0);
+    sim_traj t = tu_plan_blocks(&m, &b, 0);
     double s_turn = b.b[b.n - 1].u / 3, got = min_speed(&t, s_turn, 2 * s_turn);
     printf("rounded polygon N %d: d %.4f mm of %.4f, speed %.3f mm/s (closed form %.3f), smooth circle %.3f mm/s\n",
            n, d * 1e3, len * 1e3, got * 1e3, want * 1e3, circle * 1e3);
@@ -229,7 +222,7 @@ static void test_lookahead(void **state) {
   for (size_t i = 0; i < sizeof las / sizeof las[0]; i++) {
     m.ctl.lookahead_blocks = las[i];
     sim_blocks b = xy_blocks(401, x, y, 0);
-    sim_traj t = plan(&m, &b, 0);
+    sim_traj t = tu_plan_blocks(&m, &b, 0);
     double want = fmin(fmin(m.proc.feed, len / m.ctl.ipo_cycle), sqrt(2 * MARGIN * m.axis[SIM_X].amax * (las[i] - 1) * len));
     double got = 0;
     for (int k = 1; k < t.n; k++) got = fmax(got, speed_at(&t, k));
@@ -289,7 +282,7 @@ static void test_s_piece_limits(void **state) {
         if (sim_blocks_build(&m, &tp.pass[p], &bo, &b, &err)) fail_msg("blocks: %s", err.msg);
         for (int k = 0; k < b.n; k++) b.b[k].ctol = bo.tol, b.b[k].otol = bo.otol;
         m.proc.feed = 2000 / 6e4; /* fast enough that the limits bind */
-        sim_traj t = plan(&m, &b, soft);
+        sim_traj t = tu_plan_blocks(&m, &b, soft);
         check_limits(&m, &b, &t, soft);
         assert_close(t.u[0], b.b[0].u, 0, 1e-15, "starts at the first block");
         assert_close(t.u[t.n - 1], b.b[b.n - 1].u, 0, 1e-12, "ends at the last block");
@@ -341,14 +334,14 @@ static void test_monotone(void **state) {
       m.axis[ax].accel_ovl = 1 + 0.5 * uniform(&st);
     }
     int soft = trial % 2;
-    sim_traj t0 = plan(&m, &b, soft);
+    sim_traj t0 = tu_plan_blocks(&m, &b, soft);
     for (int ax = 0; ax < SIM_NAXES; ax++)
       for (int which = 0; which < 4; which++) {
         sim_machine mt = m;
         double f = 0.5 + 0.45 * uniform(&st);
         double *lim[4] = {&mt.axis[ax].vmax, &mt.axis[ax].amax, &mt.axis[ax].jmax, &mt.axis[ax].accel_ovl};
         *lim[which] = which == 3 ? 1 + (*lim[which] - 1) * f : *lim[which] * f;
-        sim_traj t1 = plan(&mt, &b, soft);
+        sim_traj t1 = tu_plan_blocks(&mt, &b, soft);
         if (t1.n < t0.n)
           fail_msg("trial %d, axis %s, limit %d x %.3f: %d samples, %d before", trial, sim_axis_names[ax], which, f,
                    t1.n, t0.n);

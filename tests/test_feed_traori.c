@@ -51,13 +51,6 @@ static sim_blocks tool_blocks(const sim_machine *m, int n, const sim_vec3 *tip, 
   return b;
 }
 
-static sim_traj plan(const sim_machine *m, const sim_blocks *b, int soft) {
-  sim_traj t;
-  dyn_err err;
-  if (sim_feed_plan_blocks(m, b, m->proc.feed, soft, m->ctl.ipo_cycle, &t, &err)) fail_msg("plan: %s", err.msg);
-  return t;
-}
-
 static sim_vec3 tilted(double deg_x, double deg_y) {
   double ax = deg_x * M_PI / 180, ay = deg_y * M_PI / 180;
   return sim_v3_unit((sim_vec3){sin(ay), -sin(ax), cos(ax) * cos(ay)});
@@ -74,9 +67,9 @@ static void test_translation(void **state) {
   for (int k = 0; k < 4; k++) ax[k] = tilted(5, -3);
   for (int soft = 0; soft <= 1; soft++) {
     sim_blocks b = tool_blocks(&m, 4, tip, ax, 10e-6, 1e-3);
-    sim_traj tt = plan(&m, &b, soft);
+    sim_traj tt = tu_plan_blocks(&m, &b, soft);
     b.opts.interp = SIM_BLOCKS_AXES;
-    sim_traj ta = plan(&m, &b, soft);
+    sim_traj ta = tu_plan_blocks(&m, &b, soft);
     double dq = 0, du = 0;
     assert_int_equal(tt.n, ta.n);
     for (int i = 0; i < tt.n; i++) {
@@ -118,7 +111,7 @@ static void test_on_lines(void **state) {
   double worst[2] = {0, 0}, worst_plane = 0, worst_frac = 0;
   for (int interp = SIM_BLOCKS_TRAORI; interp >= SIM_BLOCKS_AXES; interp--) {
     b.opts.interp = interp;
-    sim_traj t = plan(&m, &b, 1);
+    sim_traj t = tu_plan_blocks(&m, &b, 1);
     int k = 1;
     for (int i = 0; i < t.n; i++) {
       sim_vec3 x, a;
@@ -178,7 +171,7 @@ static void check_rounding(double otol_deg, int soft, int interp) {
     want_o = fmin(want_o,
                   sim_v3_norm(sim_v3_add(sim_v3_scale(o0, x - d), sim_v3_scale(sim_v3_sub(o1, o0), x * x / (4 * d)))));
   }
-  sim_traj t = plan(&m, &b, soft);
+  sim_traj t = tu_plan_blocks(&m, &b, soft);
   double near = DBL_MAX, vmax = 0;
   for (int i = 0; i < t.n; i++) {
     sim_vec3 x, a;
@@ -209,7 +202,7 @@ static void test_oriaxes(void **state) {
   sim_machine m;
   sim_blocks b = turning_blocks(&m);
   b.opts.interp = SIM_BLOCKS_TRAORI_AXES;
-  sim_traj t = plan(&m, &b, 1);
+  sim_traj t = tu_plan_blocks(&m, &b, 1);
   double off = 0, rot = 0;
   int k = 1;
   for (int i = 0; i < t.n; i++) {
@@ -241,7 +234,7 @@ static void test_rounding(void **state) {
 }
 
 static double cut_time(const sim_machine *m, const sim_blocks *b, int soft) {
-  sim_traj t = plan(m, b, soft);
+  sim_traj t = tu_plan_blocks(m, b, soft);
   double T = (t.n - 1) * t.dt;
   sim_traj_free(&t);
   return T;

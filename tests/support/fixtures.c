@@ -8,6 +8,8 @@
 #include "dynacc/io/case.h"
 #include "dynacc/sim/contour/contour.h"
 #include "dynacc/sim/geometry/piece.h"
+#include "dynacc/sim/planning/blocks.h"
+#include "dynacc/sim/planning/feed.h"
 #include "dynacc/sim/process/cut_load.h"
 #include "dynacc/sim/servo/servo.h"
 #include "fixtures.h"
@@ -28,6 +30,13 @@ sim_machine tu_default_machine(void) {
   dyn_err err;
   if (io_case_load_embedded("default.yaml", &m, &err)) fail_msg("default.yaml: %s", err.msg);
   return m;
+}
+
+sim_traj tu_plan_blocks(const sim_machine *m, const sim_blocks *b, int soft) {
+  sim_traj t;
+  dyn_err err;
+  if (sim_feed_plan_blocks(m, b, m->proc.feed, soft, m->ctl.ipo_cycle, &t, &err)) fail_msg("plan: %s", err.msg);
+  return t;
 }
 
 void tu_piece_load(int kind, sim_machine *m, sim_piece *pc, sim_toolpath *tp) {

@@ -10,6 +10,12 @@
  * error. */
 sim_machine tu_default_machine(void);
 
+/* The plan of the G1 blocks b for machine m at its feed and IPO cycle,
+ * SOFT or BRISK (sim_feed_plan_blocks); fails the running test on an error.
+ * Free with sim_traj_free. */
+struct sim_blocks;
+struct sim_traj tu_plan_blocks(const sim_machine *m, const struct sim_blocks *b, int soft);
+
 /* The embedded default case, its piece of the given kind and the tool path;
  * fails the running test with the message on any error. Free with
  * tu_piece_free. */
