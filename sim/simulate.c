@@ -685,9 +685,11 @@ static int pass_run(sim_prepared *p, const sim_machine *m, const plan *e, int i,
 /* Runs every planned pass through the servo model (or ideal axes), or takes
  * the kept motion, and cuts it with the actual motion. The passes are
  * independent (each writes the points of its own surface): outside a
- * parallel region they run at once, each with its own servo map cache (the
- * first pass the run's, so); inside one (the identification's Jacobian
- * columns) one after the other, sharing it. The same bits either way. */
+ * parallel region and with fewer threads than axes (so that the servo's
+ * parallel loop over the axes could not use them all) they run at once,
+ * each with its own servo map cache (the first pass the run's, so);
+ * otherwise, or when a second cache cannot be had, one after the other,
+ * sharing it. The same bits either way. */
 static int cut_passes(sim_prepared *p, const sim_machine *m, const plan *e, int own, sim_servo_opts *so,
                       sim_result *r, dyn_err *err) {
   int reuse = motion_reusable(p, own);
@@ -697,11 +699,18 @@ static int cut_passes(sim_prepared *p, const sim_machine *m, const plan *e, int 
   int prc[SIM_MAX_SURF] = {0};
   dyn_err perr[SIM_MAX_SURF];
   sim_servo_opts pso[SIM_MAX_SURF];
-  int par = e->npass > 1 && !omp_in_parallel() && omp_get_max_threads() > 1;
+  int nt = omp_get_max_threads(), par = e->npass > 1 && !omp_in_parallel() && nt > 1 && nt < SIM_NAXES;
   for (int k = 0; k < e->npass; k++) {
     dyn_err_clear(&perr[k]);
     pso[k] = *so;
-    if (par && k > 0 && so->cache) prc[k] = sim_servo_cache_create(&pso[k].cache, &perr[k]);
+  }
+  for (int k = 1; par && k < e->npass; k++) { /* a cache of its own for each pass after the first */
+    pso[k].cache = NULL;
+    if (so->cache && sim_servo_cache_create(&pso[k].cache, NULL)) par = 0;
+  }
+  for (int k = 1; !par && k < e->npass; k++) { /* one after the other: the run's cache for all */
+    if (pso[k].cache != so->cache) sim_servo_cache_free(&pso[k].cache);
+    pso[k].cache = so->cache;
   }
   if (par) {
 #pragma omp parallel for num_threads(2) schedule(static, 1)

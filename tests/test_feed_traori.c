@@ -221,6 +221,24 @@ static void test_oriaxes(void **state) {
   sim_blocks_free(&b);
 }
 
+/* A block whose end, as given, is another turn of B than the inverse
+ * kinematics continued along the block reaches: refused, naming the block
+ * and the axis. */
+static void test_branch_refused(void **state) {
+  (void)state;
+  sim_machine m;
+  sim_blocks b = turning_blocks(&m);
+  b.b[2].q[SIM_B] += 2 * M_PI;
+  sim_traj t;
+  dyn_err err;
+  int rc = sim_feed_plan_blocks(&m, &b, m.proc.feed, 1, m.ctl.ipo_cycle, &t, &err);
+  printf("refused (%d): %s\n", rc, err.msg);
+  assert_int_equal(rc, DYN_EINVAL);
+  assert_non_null(strstr(err.msg, "block 2 ("));
+  assert_non_null(strstr(err.msg, "axis B reaches"));
+  sim_blocks_free(&b);
+}
+
 /* G642 at a corner of the tip's path with the tool turning: once with the
  * rounding's length set by CTOL, once by OTOL. The rounding's middle passes
  * the corner at d |t1 - t0| / 4 (tool tip) and d |o1 - o0| / 4 (tool axis,
@@ -284,6 +302,7 @@ int main(void) {
       cmocka_unit_test(test_on_lines),
       cmocka_unit_test(test_rounding),
       cmocka_unit_test(test_oriaxes),
+      cmocka_unit_test(test_branch_refused),
       cmocka_unit_test(test_monotone),
   };
   return cmocka_run_group_tests(tests, NULL, NULL);

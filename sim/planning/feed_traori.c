@@ -30,18 +30,31 @@ static int ik_at(const feed_ws *w, sim_vec3 tip, sim_vec3 axis, const double *q_
 
 /* The axes at the FEED_TRAORI_NSUB + 1 points of block k (q[j], j = 0 .. N):
  * the ends as the program has them, the points between by the inverse
- * kinematics, continuing from the block's start. */
+ * kinematics, continuing from the block's start. The end continued so must
+ * be the block's own end: a block that changes the branch of the
+ * kinematics (the sign of cos A) or B's turn on the way is refused. */
 static int block_points(const feed_ws *w, int k, double q[][SIM_NAXES], dyn_err *err) {
   const sim_block *b = w->blk->b;
   const int n = FEED_TRAORI_NSUB;
   for (int ax = 0; ax < SIM_NAXES; ax++) q[0][ax] = b[k - 1].q[ax], q[n][ax] = b[k].q[ax];
+  double s0 = w->s_end[k - 1], len = w->s_end[k] - s0, qe[SIM_NAXES];
   for (int j = 1; j < n; j++) {
     sim_vec3 tip, axis;
     sim_blocks_pose(w->m, w->blk->opts.interp, &b[k - 1], &b[k], (double)j / n, &tip, &axis);
-    int rc = ik_at(w, tip, axis, q[j - 1], q[j], w->s_end[k - 1] + (w->s_end[k] - w->s_end[k - 1]) * j / n, err);
+    int rc = ik_at(w, tip, axis, q[j - 1], q[j], s0 + len * j / n, err);
     if (rc) return rc;
   }
-  return DYN_OK;
+  int rc = ik_at(w, b[k].cl.tip, b[k].cl.axis, q[n - 1], qe, s0 + len, err);
+  for (int ax = 0; !rc && ax < SIM_NAXES; ax++)
+    if (!(fabs(qe[ax] - b[k].q[ax]) <= 1e-9))
+      rc = dyn_err_set(err, DYN_EINVAL,
+                       "feed planning (TRAORI): block %d (%.4f mm along the pass): axis %s reaches %.6g %s along the "
+                       "block but its end is at %.6g %s: the block changes the branch of the kinematics or the turn "
+                       "of B on the way (program it in shorter blocks)",
+                       k, (s0 + len) * 1e3, sim_axis_names[ax], qe[ax] * (ax >= SIM_A ? 180 / M_PI : 1e3),
+                       ax >= SIM_A ? "deg" : "mm", b[k].q[ax] * (ax >= SIM_A ? 180 / M_PI : 1e3),
+                       ax >= SIM_A ? "deg" : "mm");
+  return rc;
 }
 
 /* Derivatives of block k from its points: one-sided second-order
