@@ -16,6 +16,7 @@
 #include "dynacc/io/case.h"
 #include "dynacc/sim/planning/blocks.h"
 #include "dynacc/sim/planning/feed.h"
+#include "dynacc/sim/planning/pass.h"
 
 /* The planner's design margins (sim/planning/feed_impl.h) and the share of
  * amax it gives the curvature inside a rounding. */
@@ -272,15 +273,12 @@ static void test_s_piece_limits(void **state) {
   sim_toolpath tp;
   tu_piece_load(SIM_PIECE_S, &m, &pc, &tp);
   dyn_err err;
-  sim_blocks_opts bo;
-  sim_blocks_opts_init(&bo);
   for (int traori = 0; traori <= 1; traori++)
     for (int soft = 0; soft <= 1; soft++)
       for (int p = 0; p < tp.npass; p++) {
         sim_blocks b;
-        bo.interp = traori ? SIM_BLOCKS_TRAORI : SIM_BLOCKS_AXES; /* the axes on lines, or on TRAORI's curves */
-        if (sim_blocks_build(&m, &tp.pass[p], &bo, &b, &err)) fail_msg("blocks: %s", err.msg);
-        for (int k = 0; k < b.n; k++) b.b[k].ctol = bo.tol, b.b[k].otol = bo.otol;
+        m.prog.traori = traori; /* the axes on lines, or on TRAORI's curves */
+        if (sim_pass_blocks(&m, &tp.pass[p], &b, &err)) fail_msg("blocks: %s", err.msg);
         m.proc.feed = 2000 / 6e4; /* fast enough that the limits bind */
         sim_traj t = tu_plan_blocks(&m, &b, soft);
         check_limits(&m, &b, &t, soft);

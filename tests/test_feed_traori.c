@@ -27,6 +27,7 @@
 #include "dynacc/sim/geometry/kin.h"
 #include "dynacc/sim/planning/blocks.h"
 #include "dynacc/sim/planning/feed.h"
+#include "dynacc/sim/planning/pass.h"
 
 /* TRAORI blocks through the poses (tip[k], axis[k]), axes by the inverse
  * kinematics; u = chord length. */
@@ -267,12 +268,9 @@ static void test_monotone(void **state) {
   sim_toolpath tp;
   tu_piece_load(SIM_PIECE_S, &m, &pc, &tp);
   dyn_err err;
-  sim_blocks_opts bo;
-  sim_blocks_opts_init(&bo);
-  bo.interp = SIM_BLOCKS_TRAORI;
   sim_blocks b;
-  if (sim_blocks_build(&m, &tp.pass[0], &bo, &b, &err)) fail_msg("blocks: %s", err.msg);
-  for (int k = 0; k < b.n; k++) b.b[k].ctol = bo.tol, b.b[k].otol = bo.otol;
+  m.prog.traori = 1; /* the blocks of program.interpolation: traori */
+  if (sim_pass_blocks(&m, &tp.pass[0], &b, &err)) fail_msg("blocks: %s", err.msg);
   m.proc.feed = 3000 / 6e4;
   for (int soft = 0; soft <= 1; soft++) {
     double t0 = cut_time(&m, &b, soft), worst = DBL_MAX;

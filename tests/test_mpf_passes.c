@@ -18,6 +18,7 @@
 
 #include "dynacc/io/case.h"
 #include "dynacc/io/mpf.h"
+#include "dynacc/sim/planning/pass.h"
 #include "dynacc/sim/geometry/toolpath.h"
 #include "dynacc/sim/simulate.h"
 #include "fixtures.h"
@@ -140,14 +141,9 @@ static void test_locate_s_piece(void **state) {
 /* The blocks the default simulation cuts (sim/planning/pass.c): within the
  * case's program tolerances. */
 static void program_blocks(const sim_machine *m, const sim_toolpath *tp, sim_blocks *b) {
-  sim_blocks_opts bo;
-  sim_blocks_opts_init(&bo);
-  bo.tol = m->prog.chord_tol, bo.otol = m->prog.orient_tol, bo.max_len = m->prog.max_block;
   dyn_err err;
-  for (int k = 0; k < tp->npass; k++) {
-    if (sim_blocks_build(m, &tp->pass[k], &bo, &b[k], &err)) fail_msg("blocks: %s", err.msg);
-    for (int i = 0; i < b[k].n; i++) b[k].b[i].ctol = bo.tol, b[k].b[i].otol = bo.otol;
-  }
+  for (int k = 0; k < tp->npass; k++)
+    if (sim_pass_blocks(m, &tp->pass[k], &b[k], &err)) fail_msg("blocks: %s", err.msg);
 }
 
 /* The program `post --format mpf` writes for piece kind of machine m, passes
@@ -421,13 +417,9 @@ static void test_traori_program(void **state) {
   dyn_err err;
   tu_piece_load(SIM_PIECE_S, &m, &pc, &tp);
   sim_blocks b[SIM_MAX_SURF];
-  sim_blocks_opts bo;
-  sim_blocks_opts_init(&bo);
-  bo.interp = SIM_BLOCKS_TRAORI;
-  for (int k = 0; k < tp.npass; k++) {
-    if (sim_blocks_build(&m, &tp.pass[k], &bo, &b[k], &err)) fail_msg("blocks: %s", err.msg);
-    for (int i = 0; i < b[k].n; i++) b[k].b[i].ctol = bo.tol, b[k].b[i].otol = bo.otol, b[k].b[i].feed = 0;
-  }
+  sim_machine mt = m;
+  mt.prog.traori = 1; /* the builder's TRAORI blocks, as program.interpolation: traori cuts them */
+  program_blocks(&mt, &tp, b);
   sim_result exact, got;
   run(&m, b, tp.npass, &exact);
   char *text = post_text(&m, SIM_PIECE_S, 1, NULL, 0);
