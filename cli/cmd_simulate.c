@@ -52,8 +52,8 @@ typedef struct sim_cli_opts {
   sim_run_opts run;
   const char *out, *trace, *png;
   const char *program;                /* --program FILE.mpf */
-  int program_blocks, program_soft, program_ffw; /* what it cuts, once read */
-  const char *program_interp;                    /* "axes", "traori", "traori_oriaxes" or "mixed": its passes' */
+  int program_blocks, program_soft, program_ffw, program_interp; /* what it cuts, once read (interp: as
+                                                                  io_mpf_passes.interp) */
   int json, feed_given, seed_given;
   char extra[EXTRA_MAX][EXTRA_LEN];   /* "process.feed_mm_min=600" */
   char label[EXTRA_MAX][2 * EXTRA_LEN]; /* "--feed 600: process.feed_mm_min" */
@@ -152,6 +152,15 @@ static const char *piece_name(int kind) {
   return kind == SIM_PIECE_CONE ? "cone" : kind == SIM_PIECE_CIRCLE ? "circle" : "s";
 }
 
+/* The program's interpolation (io_mpf_passes.interp) for the JSON (text 0) or the table (text 1). */
+static const char *interp_name(int interp, int text) {
+  static const char *json[] = {"axes", "traori", "traori_oriaxes"},
+                    *table[] = {"machine axes", "TRAORI", "TRAORI ORIAXES"};
+  if (interp < SIM_BLOCKS_AXES || interp > SIM_BLOCKS_TRAORI_AXES)
+    return text ? "passes interpolated differently" : "mixed";
+  return text ? table[interp] : json[interp];
+}
+
 static void print_json(const sim_machine *m, const sim_cli_opts *o, const sim_result *r) {
   cJSON *root = cJSON_CreateObject();
   cJSON_AddStringToObject(root, "case", m->source);
@@ -161,7 +170,7 @@ static void print_json(const sim_machine *m, const sim_cli_opts *o, const sim_re
   if (o->program) {
     cJSON_AddStringToObject(root, "program", o->program);
     cJSON_AddNumberToObject(root, "program_blocks", o->program_blocks);
-    cJSON_AddStringToObject(root, "program_interpolation", o->program_interp);
+    cJSON_AddStringToObject(root, "program_interpolation", interp_name(o->program_interp, 0));
   }
   cJSON_AddNumberToObject(root, "feed_mm_min", r->feed * 60e3);
   cJSON_AddNumberToObject(root, "points", r->piece.npts);
@@ -184,11 +193,7 @@ static void print_table(const sim_machine *m, const sim_cli_opts *o, const sim_r
   printf("machine  %s (%s)\n", m->name, m->source);
   if (o->program)
     printf("program  %s, %d G1 blocks in %d passes, %s %s, %s\n", o->program, o->program_blocks, r->npass,
-           o->program_soft ? "SOFT" : "BRISK", o->program_ffw ? "FFWON" : "FFWOF",
-           !strcmp(o->program_interp, "traori")           ? "TRAORI"
-           : !strcmp(o->program_interp, "traori_oriaxes") ? "TRAORI ORIAXES"
-           : !strcmp(o->program_interp, "axes")           ? "machine axes"
-                                                          : "passes interpolated differently");
+           o->program_soft ? "SOFT" : "BRISK", o->program_ffw ? "FFWON" : "FFWOF", interp_name(o->program_interp, 1));
   printf("piece    %s, %d passes, %d measuring points, feed %.0f mm/min, cutting time %.1f s, %s axes\n\n",
          piece_name(o->run.piece), r->npass, r->piece.npts, r->feed * 60e3, r->cut_time,
          o->run.ideal ? "ideal" : "servo-model");
@@ -304,12 +309,7 @@ static int load_program(sim_cli_opts *o, sim_machine *m, io_mpf_passes *passes) 
     o->program_blocks = passes->nblocks;
     o->program_soft = passes->soft;
     o->program_ffw = passes->ffw;
-    int n[3] = {0, 0, 0}; /* passes per interpolation: axes, TRAORI ORIVECT, TRAORI ORIAXES */
-    for (int k = 0; k < passes->npass; k++) n[passes->pass[k].opts.interp]++;
-    o->program_interp = n[0] == passes->npass   ? "axes"
-                        : n[1] == passes->npass ? "traori"
-                        : n[2] == passes->npass ? "traori_oriaxes"
-                                                : "mixed";
+    o->program_interp = passes->interp;
   }
   sim_toolpath_free(&tp);
   sim_piece_free(&pc);

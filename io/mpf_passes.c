@@ -286,6 +286,9 @@ int io_mpf_passes_build(const io_mpf_program *g, const char *name, const sim_mac
                      "%d: this program does not cut the whole piece", w.name, nrun, nrun == 1 ? "" : "es",
                      tp->npass);
   if (!rc) out->feed = w.len / w.time;
+  if (!rc) out->interp = out->pass[0].opts.interp;
+  for (int k = 1; !rc && k < out->npass; k++)
+    if (out->pass[k].opts.interp != out->pass[0].opts.interp) out->interp = -1;
   return rc;
 }
 
@@ -297,10 +300,8 @@ void io_mpf_passes_apply(io_mpf_passes *p, sim_machine *m) {
                p->soft ? "SOFT" : "BRISK", p->soft ? "SOFT" : "BRISK", m->prog.brisk ? "brisk" : "soft");
     m->prog.brisk = !p->soft;
   }
-  int ntr = 0;
-  for (int k = 0; k < p->npass; k++) ntr += p->pass[k].opts.interp != SIM_BLOCKS_AXES;
-  int traori = ntr == p->npass;
-  if (m->prog.traori != traori && (ntr == 0 || ntr == p->npass)) {
+  int traori = p->interp != SIM_BLOCKS_AXES;
+  if (p->interp >= 0 && m->prog.traori != traori) {
     add_notice(p, "%s: %s: the program cuts %s: the case's program.interpolation %s is replaced", file,
                traori ? "TRAORI" : "TRAFOOF", traori ? "under TRAORI" : "with machine axes",
                m->prog.traori ? "traori" : "axes");

@@ -108,6 +108,7 @@ typedef struct io_mpf_passes {
   int nblocks;                    /* G1 blocks cut in all passes */
   int soft;                       /* 1: SOFT, 0: BRISK (one for the whole cut) */
   int ffw;                        /* 1: FFWON, 0: FFWOF (one for the whole cut) */
+  int interp;                     /* SIM_BLOCKS_* of every pass, or -1 when the passes are interpolated differently */
   int mode_line;                  /* line of the first cutting block (the modes' notices name it) */
   double feed;                    /* m/s, mean tool-tip speed of the cut: its length / its programmed time */
   double feed_min, feed_max;      /* m/s, the blocks' programmed tool-tip speeds */
