@@ -31,19 +31,16 @@ void sim_blocks_free(sim_blocks *b) {
 /* The pose at fraction s of the block from a to b, as the control interpolates it (blocks.h). */
 void sim_blocks_pose(const sim_machine *m, int interp, const sim_block *a, const sim_block *b, double s,
                      sim_vec3 *tip, sim_vec3 *axis) {
-  if (interp == SIM_BLOCKS_AXES) {
+  if (interp != SIM_BLOCKS_TRAORI) {
+    /* the axes on their lines: the pose theirs (machine axes), or under ORIAXES the tool axis theirs and the
+     * tool tip on its own line */
     double q[SIM_NAXES];
     for (int i = 0; i < SIM_NAXES; i++) q[i] = a->q[i] + s * (b->q[i] - a->q[i]);
-    sim_fk(&m->kin, q, tip, axis);
+    sim_fk(&m->kin, q, interp == SIM_BLOCKS_AXES ? tip : NULL, axis);
+    if (interp == SIM_BLOCKS_TRAORI_AXES) *tip = sim_v3_lerp(a->cl.tip, b->cl.tip, s);
     return;
   }
   *tip = sim_v3_lerp(a->cl.tip, b->cl.tip, s);
-  if (interp == SIM_BLOCKS_TRAORI_AXES) { /* ORIAXES: the orientation of the rotary axes' lines */
-    double q[SIM_NAXES];
-    for (int i = 0; i < SIM_NAXES; i++) q[i] = a->q[i] + s * (b->q[i] - a->q[i]);
-    sim_fk(&m->kin, q, NULL, axis);
-    return;
-  }
   /* great circle (ORIVECT): slerp of the unit axes */
   double c = fmax(-1.0, fmin(1.0, sim_v3_dot(a->cl.axis, b->cl.axis)));
   double th = acos(c);

@@ -263,7 +263,7 @@ int feed_blocks_table(feed_ws *w, dyn_err *err) {
 }
 
 /* The fraction of block k at chord position s, 0 .. 1. */
-static double fraction(const feed_ws *w, double s, int k) {
+double feed_blocks_fraction(const feed_ws *w, double s, int k) {
   double f = (s - w->s_end[k - 1]) / (w->s_end[k] - w->s_end[k - 1]);
   return f < 0 ? 0 : (f > 1 ? 1 : f);
 }
@@ -283,16 +283,21 @@ int feed_blocks_rounding_at(const feed_ws *w, double s, int k) {
 
 /* Axis positions at chord position s in block k: on its line, or on the
  * parabolic rounding of the transition before or after it. */
+void feed_blocks_rounding_q(const feed_ws *w, int j, double s, double *q) {
+  const sim_block *b = w->blk->b;
+  double d = w->blend[j], x = s - (w->s_end[j] - d); /* 0 .. 2d */
+  for (int ax = 0; ax < SIM_NAXES; ax++)
+    q[ax] = b[j].q[ax] + (x - d) * G(j)[ax] + x * x * (G(j + 1)[ax] - G(j)[ax]) / (4 * d);
+}
+
 static void position(const feed_ws *w, double s, int k, double *q) {
   const sim_block *b = w->blk->b;
   int j = feed_blocks_rounding_at(w, s, k);
   if (j > 0) {
-    double d = w->blend[j], x = s - (w->s_end[j] - d); /* 0 .. 2d */
-    for (int ax = 0; ax < SIM_NAXES; ax++)
-      q[ax] = b[j].q[ax] + (x - d) * G(j)[ax] + x * x * (G(j + 1)[ax] - G(j)[ax]) / (4 * d);
+    feed_blocks_rounding_q(w, j, s, q);
     return;
   }
-  double f = fraction(w, s, k);
+  double f = feed_blocks_fraction(w, s, k);
   for (int ax = 0; ax < SIM_NAXES; ax++) q[ax] = b[k - 1].q[ax] + f * (b[k].q[ax] - b[k - 1].q[ax]);
 }
 
@@ -331,7 +336,7 @@ void feed_blocks_path_u(feed_ws *w) {
   for (int i = 0; i < w->n_out; i++) {
     double s = w->u_out[i];
     k = feed_blocks_block_of(w, s, k);
-    double f = fraction(w, s, k);
+    double f = feed_blocks_fraction(w, s, k);
     w->u_out[i] = b[k - 1].u + f * (b[k].u - b[k - 1].u);
   }
 }

@@ -119,6 +119,10 @@ int feed_blocks_samples(feed_ws *w, dyn_err *err);
 int feed_blocks_block_of(const feed_ws *w, double s, int k);
 /* The transition j (k - 1 or k) whose rounding holds chord position s of block k, 0 for none. */
 int feed_blocks_rounding_at(const feed_ws *w, double s, int k);
+/* The fraction of block k at chord position s, 0 .. 1. */
+double feed_blocks_fraction(const feed_ws *w, double s, int k);
+/* The axes on the parabola tangent to their lines in the rounding of transition j, at chord position s. */
+void feed_blocks_rounding_q(const feed_ws *w, int j, double s, double *q);
 enum { FEED_EV_KINK = 1, FEED_EV_CURV = 2 };
 /* The kinds of transition events in the samples k-3..k (their backward differences span them), 0 none. */
 int feed_blocks_events_in(const feed_ws *w, int k);

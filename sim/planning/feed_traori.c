@@ -1,8 +1,8 @@
 /* G1 blocks under TRAORI (docs/continuous-path.md, "TRAORI programs"): the
  * control interpolates the tool tip on the straight line between the block
  * ends and the tool axis on the great circle between their orientations
- * (ORIVECT; under ORIAXES the rotary axes on their lines), in the workpiece frame, and transforms every interpolation
- * cycle's pose into machine axes. The axes then move on a curve, not a line:
+ * (ORIVECT; under ORIAXES the rotary axes on their lines), in the workpiece
+ * frame, and transforms every interpolation cycle's pose into machine axes. The axes then move on a curve, not a line:
  * the planner takes, per block, their derivatives along the tool-tip chord s
  * from the inverse kinematics at FEED_TRAORI_NSUB + 1 points (the start and
  * end tangents for the transitions, the largest |dq/ds| and |d2q/ds2| for the
@@ -21,10 +21,8 @@ static int ik_at(const feed_ws *w, sim_vec3 tip, sim_vec3 axis, const double *q_
                  dyn_err *err) {
   int rc = sim_ik_cached(w->m, &w->kin, tip, axis, q_prev, q, err);
   if (rc)
-    return dyn_err_prefix(err,
-                          "feed planning (TRAORI): %.4f mm along the pass (tip "
-                          "%.4f, %.4f, %.4f mm)",
-                          s * 1e3, tip.x * 1e3, tip.y * 1e3, tip.z * 1e3);
+    return dyn_err_prefix(err, "feed planning (TRAORI): %.4f mm along the pass (tip %.4f, %.4f, %.4f mm)", s * 1e3,
+                          tip.x * 1e3, tip.y * 1e3, tip.z * 1e3);
   return DYN_OK;
 }
 
@@ -45,15 +43,17 @@ static int block_points(const feed_ws *w, int k, double q[][SIM_NAXES], dyn_err 
     if (rc) return rc;
   }
   int rc = ik_at(w, b[k].cl.tip, b[k].cl.axis, q[n - 1], qe, s0 + len, err);
-  for (int ax = 0; !rc && ax < SIM_NAXES; ax++)
-    if (!(fabs(qe[ax] - b[k].q[ax]) <= 1e-9))
-      rc = dyn_err_set(err, DYN_EINVAL,
-                       "feed planning (TRAORI): block %d (%.4f mm along the pass): axis %s reaches %.6g %s along the "
-                       "block but its end is at %.6g %s: the block changes the branch of the kinematics or the turn "
-                       "of B on the way (program it in shorter blocks)",
-                       k, (s0 + len) * 1e3, sim_axis_names[ax], qe[ax] * (ax >= SIM_A ? 180 / M_PI : 1e3),
-                       ax >= SIM_A ? "deg" : "mm", b[k].q[ax] * (ax >= SIM_A ? 180 / M_PI : 1e3),
-                       ax >= SIM_A ? "deg" : "mm");
+  for (int ax = 0; !rc && ax < SIM_NAXES; ax++) {
+    if (fabs(qe[ax] - b[k].q[ax]) <= 1e-9) continue;
+    int rot = ax >= SIM_A;
+    double edge = rot ? 180 / M_PI : 1e3; /* deg, mm */
+    rc = dyn_err_set(err, DYN_EINVAL,
+                     "feed planning (TRAORI): block %d (%.4f mm along the pass): axis %s reaches %.6g %s along the "
+                     "block but its end is at %.6g %s: the block changes the branch of the kinematics or the turn of "
+                     "B on the way (program it in shorter blocks)",
+                     k, (s0 + len) * 1e3, sim_axis_names[ax], qe[ax] * edge, rot ? "deg" : "mm", b[k].q[ax] * edge,
+                     rot ? "deg" : "mm");
+  }
   return rc;
 }
 
@@ -113,11 +113,8 @@ static void rounding_pose(const feed_ws *w, int j, double s, sim_vec3 *tip, sim_
       sim_v3_add(b[j].cl.tip, sim_v3_add(sim_v3_scale(t0, x - d), sim_v3_scale(sim_v3_sub(t1, t0), x * x / (4 * d))));
   if (w->blk->opts.interp == SIM_BLOCKS_TRAORI_AXES) {
     /* ORIAXES: the rotary axes on the parabola tangent to their two lines, the tool axis theirs */
-    double q[SIM_NAXES] = {0};
-    for (int ax = SIM_A; ax <= SIM_B; ax++) {
-      double g0 = (b[j].q[ax] - b[j - 1].q[ax]) / l0, g1 = (b[j + 1].q[ax] - b[j].q[ax]) / l1;
-      q[ax] = b[j].q[ax] + (x - d) * g0 + x * x * (g1 - g0) / (4 * d);
-    }
+    double q[SIM_NAXES];
+    feed_blocks_rounding_q(w, j, s, q);
     sim_fk(&w->m->kin, q, NULL, axis);
     return;
   }
@@ -137,9 +134,7 @@ int feed_traori_position(const feed_ws *w, double s, int k, const double *q_prev
   if (j > 0) {
     rounding_pose(w, j, s, &tip, &axis);
   } else {
-    double f = (s - w->s_end[k - 1]) / (w->s_end[k] - w->s_end[k - 1]);
-    f = f < 0 ? 0 : (f > 1 ? 1 : f);
-    sim_blocks_pose(w->m, w->blk->opts.interp, &b[k - 1], &b[k], f, &tip, &axis);
+    sim_blocks_pose(w->m, w->blk->opts.interp, &b[k - 1], &b[k], feed_blocks_fraction(w, s, k), &tip, &axis);
   }
   return ik_at(w, tip, axis, q_prev ? q_prev : b[k - 1].q, q, s, err);
 }
