@@ -461,21 +461,17 @@ void sim_prepared_free(sim_prepared **pp) {
 
 const sim_piece *sim_prepared_piece(const sim_prepared *p) { return p ? &p->piece : NULL; }
 
-long sim_prepared_motion_hits(const sim_prepared *p) {
-  if (!p) return 0;
+/* A counter guarded by mot_lock, read under it. */
+static long motion_count(const sim_prepared *p, const long *counter) {
   omp_set_lock((omp_lock_t *)&p->mot_lock);
-  long h = p->motion_hits;
+  long h = *counter;
   omp_unset_lock((omp_lock_t *)&p->mot_lock);
   return h;
 }
 
-long sim_prepared_axis_reuses(const sim_prepared *p) {
-  if (!p) return 0;
-  omp_set_lock((omp_lock_t *)&p->mot_lock);
-  long h = p->axis_reuses;
-  omp_unset_lock((omp_lock_t *)&p->mot_lock);
-  return h;
-}
+long sim_prepared_motion_hits(const sim_prepared *p) { return p ? motion_count(p, &p->motion_hits) : 0; }
+
+long sim_prepared_axis_reuses(const sim_prepared *p) { return p ? motion_count(p, &p->axis_reuses) : 0; }
 
 static int check_machine(const sim_prepared *p, const sim_machine *m, dyn_err *err) {
   if (!p || !m) return dyn_err_set(err, DYN_EINVAL, "simulation: missing prepared object or machine");
@@ -597,12 +593,6 @@ static unsigned motion_axes_diff(const field_list *l, const sim_machine *a, cons
   return mask;
 }
 
-static int popcount(unsigned x) {
-  int n = 0;
-  for (; x; x &= x - 1) n++;
-  return n;
-}
-
 /* Copies the kept motion of plan e nearest to m into act: *redo is the
  * axes whose servo-stage fields differ (0: the motion is m's). Returns 1
  * when one was copied, 0 when none serves (then *redo is MOTION_ALL). */
@@ -614,7 +604,8 @@ static int motion_get(sim_prepared *p, const plan *e, const sim_machine *m, sim_
     motion *mo = &p->motions[k];
     if (!mo->used || mo->plan_id != e->id) continue;
     unsigned mask = motion_axes_diff(&p->fields[FL_MOTION], &mo->key, m);
-    if (mask != MOTION_ALL && (best < 0 || popcount(mask) < popcount(best_mask))) best = k, best_mask = mask;
+    if (mask != MOTION_ALL && (best < 0 || __builtin_popcount(mask) < __builtin_popcount(best_mask)))
+      best = k, best_mask = mask;
   }
   if (best >= 0) {
     motion *mo = &p->motions[best];
@@ -671,6 +662,23 @@ static void motion_put(sim_prepared *p, const plan *e, const sim_machine *m, con
   omp_unset_lock(&p->mot_lock);
 }
 
+/* The servo options of each of npass passes, copies of so; to run at once
+ * (par), each pass after the first with a servo map cache of its own.
+ * Returns whether they can run at once: when a cache cannot be had, they
+ * run one after the other on so's. */
+static int pass_opts(const sim_servo_opts *so, int npass, int par, sim_servo_opts *pso) {
+  for (int k = 0; k < npass; k++) pso[k] = *so;
+  for (int k = 1; par && k < npass; k++) {
+    pso[k].cache = NULL;
+    if (so->cache && sim_servo_cache_create(&pso[k].cache, NULL)) par = 0;
+  }
+  for (int k = 1; !par && k < npass; k++) {
+    if (pso[k].cache != so->cache) sim_servo_cache_free(&pso[k].cache);
+    pso[k].cache = so->cache;
+  }
+  return par;
+}
+
 /* The motion of pass i (simulated, or made from the kept motion in act) and its cut. */
 static int pass_run(sim_prepared *p, const sim_machine *m, const plan *e, int i, int kept, unsigned redo,
                     sim_servo_opts *so, sim_traj *set, sim_traj *act, sim_result *r, dyn_err *err) {
@@ -699,19 +707,9 @@ static int cut_passes(sim_prepared *p, const sim_machine *m, const plan *e, int 
   int prc[SIM_MAX_SURF] = {0};
   dyn_err perr[SIM_MAX_SURF];
   sim_servo_opts pso[SIM_MAX_SURF];
-  int nt = omp_get_max_threads(), par = e->npass > 1 && !omp_in_parallel() && nt > 1 && nt < SIM_NAXES;
-  for (int k = 0; k < e->npass; k++) {
-    dyn_err_clear(&perr[k]);
-    pso[k] = *so;
-  }
-  for (int k = 1; par && k < e->npass; k++) { /* a cache of its own for each pass after the first */
-    pso[k].cache = NULL;
-    if (so->cache && sim_servo_cache_create(&pso[k].cache, NULL)) par = 0;
-  }
-  for (int k = 1; !par && k < e->npass; k++) { /* one after the other: the run's cache for all */
-    if (pso[k].cache != so->cache) sim_servo_cache_free(&pso[k].cache);
-    pso[k].cache = so->cache;
-  }
+  int nt = omp_get_max_threads();
+  int par = pass_opts(so, e->npass, e->npass > 1 && !omp_in_parallel() && nt > 1 && nt < SIM_NAXES, pso);
+  for (int k = 0; k < e->npass; k++) dyn_err_clear(&perr[k]);
   if (par) {
 #pragma omp parallel for num_threads(2) schedule(static, 1)
     for (int k = 0; k < e->npass; k++)
