@@ -713,7 +713,7 @@ static int cut_passes(sim_prepared *p, const sim_machine *m, const plan *e, int 
   if (par) {
 #pragma omp parallel for num_threads(2) schedule(static, 1)
     for (int k = 0; k < e->npass; k++)
-      if (!prc[k]) prc[k] = pass_run(p, m, e, k, kept, redo, &pso[k], &set[k], &act[k], r, &perr[k]);
+      prc[k] = pass_run(p, m, e, k, kept, redo, &pso[k], &set[k], &act[k], r, &perr[k]);
   } else {
     for (int k = 0; k < e->npass && !(k > 0 && prc[k - 1]); k++)
       prc[k] = pass_run(p, m, e, k, kept, redo, &pso[k], &set[k], &act[k], r, &perr[k]);
