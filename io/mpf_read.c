@@ -247,8 +247,7 @@ static int block(reader *r, char *text) {
   if (!any_axis && !w.has_vec) return DYN_OK;
   if (r->motion < 0) return fail(r, DYN_EPARSE, w.word, "a motion without G0 or G1");
   io_mpf_block b = {.line = r->line, .n = n, .motion = r->motion, .traori = r->traori, .oriaxes = r->oriaxes,
-                    .soft = r->soft,
-                    .ffw = r->ffw, .cont = r->cont, .ctol = r->ctol, .otol = r->otol};
+                    .soft = r->soft, .ffw = r->ffw, .cont = r->cont, .ctol = r->ctol, .otol = r->otol};
   if ((rc = end_pose(r, &w, &b)) || (rc = in_travel(r, &w, &b)) || (rc = feed_of(r, &w, &b))) return rc;
   memcpy(r->q, b.q, sizeof r->q);
   r->cl = b.cl;
