@@ -378,16 +378,7 @@ static cJSON *change_json(const compare_args *c, const change *ch) {
   cJSON *o = cJSON_CreateObject(), *sets = cJSON_AddArrayToObject(o, "sets"), *md = cJSON_AddArrayToObject(o, "md");
   for (int i = 0; i < c->nchange_sets; i++) cJSON_AddItemToArray(sets, cJSON_CreateString(c->change_sets[i]));
   for (int i = 0; ch->md && i < ch->md->nchanges; i++) {
-    const tune_change *x = &ch->md->c[i];
-    cJSON *e = cJSON_CreateObject();
-    cJSON_AddStringToObject(e, "md", x->code);
-    cJSON_AddStringToObject(e, "name", x->name);
-    cJSON_AddStringToObject(e, "axis", sim_axis_names[x->axis]);
-    cJSON_AddNumberToObject(e, "index", x->index);
-    cJSON_AddNumberToObject(e, "before", x->old_value);
-    cJSON_AddNumberToObject(e, "after", x->new_value);
-    cJSON_AddStringToObject(e, "unit", x->unit);
-    cJSON_AddItemToArray(md, e);
+    cJSON_AddItemToArray(md, cli_md_change_json(&ch->md->c[i], "before", "after"));
   }
   return o;
 }

@@ -93,14 +93,7 @@ static void print_report(const sim_machine *m, const ident_set *s, const ident_r
 }
 
 static cJSON *change_json(const tune_change *c) {
-  cJSON *o = cJSON_CreateObject();
-  cJSON_AddStringToObject(o, "md", c->code);
-  cJSON_AddStringToObject(o, "name", c->name);
-  cJSON_AddStringToObject(o, "axis", sim_axis_names[c->axis]);
-  cJSON_AddNumberToObject(o, "index", c->index);
-  cJSON_AddNumberToObject(o, "old", c->old_value);
-  cJSON_AddNumberToObject(o, "new", c->new_value);
-  cJSON_AddStringToObject(o, "unit", c->unit);
+  cJSON *o = cli_md_change_json(c, "old", "new");
   cJSON_AddNumberToObject(o, "identified", c->identified);
   cJSON_AddNumberToObject(o, "std", c->std);
   cJSON_AddNumberToObject(o, "design", c->nominal);

@@ -603,6 +603,18 @@ void cli_pipe_meas_line(FILE *f, const cli_pipe_args *a, const sim_meas *ms) {
              "about it (%d dof): the noise\n", ms->npresent, ms->scatter * 1e6, ms->scatter_dof);
 }
 
+cJSON *cli_md_change_json(const tune_change *c, const char *old_key, const char *new_key) {
+  cJSON *o = cJSON_CreateObject();
+  cJSON_AddStringToObject(o, "md", c->code);
+  cJSON_AddStringToObject(o, "name", c->name);
+  cJSON_AddStringToObject(o, "axis", sim_axis_names[c->axis]);
+  cJSON_AddNumberToObject(o, "index", c->index);
+  cJSON_AddNumberToObject(o, old_key, c->old_value);
+  cJSON_AddNumberToObject(o, new_key, c->new_value);
+  cJSON_AddStringToObject(o, "unit", c->unit);
+  return o;
+}
+
 void cli_pipe_meas_json(cJSON *o, const cli_pipe_args *a, const sim_meas *ms) {
   cJSON *files = cJSON_AddArrayToObject(o, "measurements");
   for (int j = 0; j < a->nmeas; j++) cJSON_AddItemToArray(files, cJSON_CreateString(a->meas_files[j]));

@@ -136,6 +136,10 @@ void cli_pipe_meas_line(FILE *f, const cli_pipe_args *a, const sim_meas *ms);
 struct cJSON;
 void cli_pipe_meas_json(struct cJSON *o, const cli_pipe_args *a, const sim_meas *ms);
 
+/* A machine-data change as JSON: {"md", "name", "axis", "index", old_key, new_key, "unit"} (tune writes
+ * "old"/"new", compare "before"/"after"). */
+struct cJSON *cli_md_change_json(const tune_change *c, const char *old_key, const char *new_key);
+
 /* The S piece of m simulated (its deviations at the plan points in r->dev;
  * free r with sim_result_free). Returns 0 or the printed error's exit code. */
 int cli_pipe_nominal(const sim_machine *m, sim_result *r);
