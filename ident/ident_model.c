@@ -60,6 +60,16 @@ int ident_forward_sim(void *ctx, const sim_machine *ctl, const sim_machine *act,
   return rc;
 }
 
+int ident_forward_sim_near(void *ctx, const sim_machine *ctl, const sim_machine *act, double *dev, dyn_err *err) {
+  (void)ctl;
+  const ident_sim_ctx *c = ctx;
+  sim_result r;
+  int rc = sim_run_prepared_near(c->prep, act, &r, err);
+  if (!rc) memcpy(dev, r.dev, (size_t)r.piece.npts * sizeof *dev);
+  sim_result_free(&r);
+  return rc;
+}
+
 /* ---- the model ----------------------------------------------------------- */
 
 struct ident_model {
@@ -77,6 +87,7 @@ struct ident_model {
   double *target;      /* m measured values (point deviation or zone mean), m */
   double sigma;
   ident_forward_fn fwd;
+  ident_forward_fn fwd_step; /* a derivative's step from a simulated point: fwd, or ident_forward_sim_near */
   void *fctx;
   ident_sim_ctx *own;
   int threads;
@@ -170,6 +181,7 @@ int ident_model_create(const sim_machine *m, const ident_set *s, const sim_piece
   if (!rc && !mod->fwd) {
     rc = ident_sim_ctx_create(m, &mod->own, err);
     mod->fwd = ident_forward_sim;
+    mod->fwd_step = ident_forward_sim_near;
     mod->fctx = mod->own;
     if (!rc && ident_sim_ctx_piece(mod->own)->npts != pc->npts)
       rc = dyn_err_set(err, DYN_EINVAL, "identify: plan of %d points, machine's piece has %d", pc->npts,
@@ -238,16 +250,20 @@ static void whiten(const ident_model *mod, const double *d, double *r) {
   for (int k = 0; k < mod->m; k++) r[k] = d[k] / res_sigma(mod, k);
 }
 
-/* One simulation of the unknowns s at p into dev; thread-safe (own machine copy). */
-static int simulate_set(const ident_model *mod, const ident_set *s, const double *p, double *dev, dyn_err *err) {
+/* One simulation of the unknowns s at p into dev; thread-safe (own machine
+ * copy); step: p is a derivative's step from a point simulated before (its
+ * cut is sought from that point's, ident_forward_sim_near). */
+static int simulate_set(const ident_model *mod, const ident_set *s, const double *p, int step, double *dev,
+                        dyn_err *err) {
   sim_machine act;
+  ident_forward_fn f = step && mod->fwd_step ? mod->fwd_step : mod->fwd;
   int rc = ident_set_apply(s, &mod->nominal, p, &act, err);
-  if (!rc) rc = mod->fwd(mod->fctx, &mod->nominal, &act, dev, err);
+  if (!rc) rc = f(mod->fctx, &mod->nominal, &act, dev, err);
   return rc;
 }
 
 static int simulate(const ident_model *mod, const double *p, double *dev, dyn_err *err) {
-  return simulate_set(mod, &mod->set, p, dev, err);
+  return simulate_set(mod, &mod->set, p, 0, dev, err);
 }
 
 static void report(ident_model *mod, const char *stage) {
@@ -276,7 +292,7 @@ int ident_model_residual(void *vm, const double *p, double *r) {
 static int jac_column(void *ctx, int k, const double *p, double *out, dyn_err *err) {
   const ident_model *mod = ctx;
   double *dev = mod->devs + (size_t)k * mod->npts;
-  int rc = simulate(mod, p, dev, err);
+  int rc = simulate_set(mod, &mod->set, p, k < mod->n, dev, err);
   if (!rc) dev_to_raw(mod, dev, out);
   return rc;
 }
@@ -347,7 +363,7 @@ typedef struct other_ctx {
 static int other_column(void *vc, int k, const double *p, double *out, dyn_err *err) {
   other_ctx *c = vc;
   double *dev = c->devs + (size_t)k * c->mod->npts;
-  int rc = simulate_set(c->mod, c->cand, p, dev, err);
+  int rc = simulate_set(c->mod, c->cand, p, k < c->cand->n, dev, err);
   if (!rc) dev_to_raw(c->mod, dev, out);
   return rc;
 }

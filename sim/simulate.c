@@ -72,6 +72,7 @@ typedef struct plan {
   sim_traj load[SIM_MAX_SURF]; /* the cutting loads on the axes at the commands (sim_cut_pass_loads) */
   sim_toolpath tp;      /* circle: this plan's path (it depends on the limits); else unused */
   double *geom;         /* npts, the deviation with ideal axes */
+  int *geom_gen;        /* npts, the sample of the setpoints generating each point in geom (-1: none) */
   double cut_time;
   omp_lock_t busy;      /* held by the thread that fills it */
   unsigned long id;     /* unique in its prepared object (a kept motion names its plan by it) */
@@ -208,11 +209,19 @@ static void plan_machine(const sim_prepared *p, const sim_machine *m, sim_machin
   }
 }
 
+/* n generating-sample entries, each -1 (none yet); NULL when out of memory. */
+static int *gen_alloc(int n) {
+  int *g = malloc((size_t)(n > 0 ? n : 1) * sizeof *g);
+  for (int k = 0; g && k < n; k++) g[k] = -1;
+  return g;
+}
+
 static void plan_free(plan *e) {
   if (!e) return;
   for (int i = 0; i < SIM_MAX_SURF; i++) sim_traj_free(&e->cmd[i]), sim_traj_free(&e->load[i]);
   sim_toolpath_free(&e->tp);
   free(e->geom);
+  free(e->geom_gen);
 }
 
 /* Do the blocks built for machine a serve machine b: the same program
@@ -263,14 +272,16 @@ static int plan_fill(sim_prepared *p, plan *e, dyn_err *err) {
     tp = &e->tp;
   }
   e->geom = calloc((size_t)p->piece.npts + 1, sizeof *e->geom);
-  if (!e->geom) return dyn_err_set(err, DYN_ENOMEM, "simulation: out of memory");
+  e->geom_gen = gen_alloc(p->piece.npts);
+  if (!e->geom || !e->geom_gen) return dyn_err_set(err, DYN_ENOMEM, "simulation: out of memory");
+  sim_contour_opts co = {sim_v3(0, 0, 0), 0, e->geom_gen, NULL};
   for (int i = 0; i < tp->npass; i++) {
     const sim_path *path = &tp->pass[i];
     sim_traj set = {0};
     const sim_blocks *b = p->opts.program ? &p->opts.program[i] : prepared_blocks(p, m, i);
     rc = sim_pass_plan(m, path, b, p->piece.kind == SIM_PIECE_CIRCLE, &e->cmd[i], err);
     if (!rc) rc = sim_fine_interp(&e->cmd[i], m->ctl.posctrl_cycle, &set, err);
-    if (!rc) rc = sim_contour_eval(m, &p->piece, path, &set, NULL, e->geom, err);
+    if (!rc) rc = sim_contour_eval(m, &p->piece, path, &set, &co, e->geom, err);
     if (!rc && sim_cut_active(m, path)) rc = sim_cut_pass_loads(m, &p->piece, path, &e->cmd[i], &e->load[i], err);
     if (!rc) e->cut_time += (set.n - 1) * set.dt;
     sim_traj_free(&set);
@@ -448,8 +459,9 @@ void sim_prepared_free(sim_prepared **pp) {
   omp_destroy_lock(&p->lock);
   omp_destroy_lock(&p->blk_lock);
   omp_destroy_lock(&p->mot_lock);
-  for (int k = 0; k < SIM_PREPARED_MAX_MOTIONS; k++)
+  for (int k = 0; k < SIM_PREPARED_MAX_MOTIONS; k++) {
     for (int i = 0; i < SIM_MAX_SURF; i++) sim_traj_free(&p->motions[k].act[i]);
+  }
   for (int i = 0; i < SIM_MAX_SURF; i++) sim_blocks_free(&p->blk[i]);
   free_fields(p);
   sim_toolpath_free(&p->tp);
@@ -532,17 +544,16 @@ static int alloc_result(sim_result *r, dyn_err *err) {
 }
 
 /* The cut of one pass by the actual motion act: the contour error and the
- * tool's deflection at the points that pose generates (added to dev). */
+ * tool's deflection at the points that pose generates (added to dev); the
+ * generating samples of the pass's points into gen, sought downhill from
+ * start's when start is not NULL (sim_contour_opts.start). */
 static int cut_pass(const sim_machine *m, const sim_piece *pc, const sim_path *path, const sim_traj *act,
-                    sim_result *r, dyn_err *err) {
-  int *gen = malloc((size_t)pc->npts * sizeof *gen);
-  if (!gen) return dyn_err_set(err, DYN_ENOMEM, "simulation: out of memory");
-  sim_contour_opts co = {sim_v3(0, 0, 0), 0, gen};
+                    const int *start, int *gen, sim_result *r, dyn_err *err) {
+  sim_contour_opts co = {sim_v3(0, 0, 0), 0, gen, start};
   int rc = sim_contour_eval(m, pc, path, act, &co, r->dev, err);
   if (!rc && path->surface >= 0) rc = sim_cut_pass_deflection(m, pc, path, act, gen, r->defl, err);
   for (int k = 0; !rc && path->surface >= 0 && k < pc->npts; k++)
     if (pc->pts[k].surface == path->surface) r->dev[k] += r->defl[k];
-  free(gen);
   return rc;
 }
 
@@ -681,12 +692,13 @@ static int pass_opts(const sim_servo_opts *so, int npass, int par, sim_servo_opt
 
 /* The motion of pass i (simulated, or made from the kept motion in act) and its cut. */
 static int pass_run(sim_prepared *p, const sim_machine *m, const plan *e, int i, int kept, unsigned redo,
-                    sim_servo_opts *so, sim_traj *set, sim_traj *act, sim_result *r, dyn_err *err) {
+                    const int *start, int *gen, sim_servo_opts *so, sim_traj *set, sim_traj *act, sim_result *r,
+                    dyn_err *err) {
   const sim_toolpath *tp = p->piece.kind == SIM_PIECE_CIRCLE ? &e->tp : &p->tp;
   int rc = DYN_OK;
   if (!kept) rc = pass_motion(p, m, e, i, so, set, act, err);
   else if (redo) rc = pass_motion_axes(m, e, i, so, redo, act, err);
-  if (!rc) rc = cut_pass(m, &r->piece, &tp->pass[i], act, r, err);
+  if (!rc) rc = cut_pass(m, &r->piece, &tp->pass[i], act, start, gen, r, err);
   return rc;
 }
 
@@ -698,8 +710,8 @@ static int pass_run(sim_prepared *p, const sim_machine *m, const plan *e, int i,
  * each with its own servo map cache (the first pass the run's, so);
  * otherwise, or when a second cache cannot be had, one after the other,
  * sharing it. The same bits either way. */
-static int cut_passes(sim_prepared *p, const sim_machine *m, const plan *e, int own, sim_servo_opts *so,
-                      sim_result *r, dyn_err *err) {
+static int cut_passes(sim_prepared *p, const sim_machine *m, const plan *e, int own, const int *st, int *gen,
+                      sim_servo_opts *so, sim_result *r, dyn_err *err) {
   int reuse = motion_reusable(p, own);
   sim_traj set[SIM_MAX_SURF] = {{0}}, act[SIM_MAX_SURF] = {{0}};
   unsigned redo = MOTION_ALL;
@@ -713,10 +725,10 @@ static int cut_passes(sim_prepared *p, const sim_machine *m, const plan *e, int 
   if (par) {
 #pragma omp parallel for num_threads(2) schedule(static, 1)
     for (int k = 0; k < e->npass; k++)
-      prc[k] = pass_run(p, m, e, k, kept, redo, &pso[k], &set[k], &act[k], r, &perr[k]);
+      prc[k] = pass_run(p, m, e, k, kept, redo, st, gen, &pso[k], &set[k], &act[k], r, &perr[k]);
   } else {
     for (int k = 0; k < e->npass && !(k > 0 && prc[k - 1]); k++)
-      prc[k] = pass_run(p, m, e, k, kept, redo, &pso[k], &set[k], &act[k], r, &perr[k]);
+      prc[k] = pass_run(p, m, e, k, kept, redo, st, gen, &pso[k], &set[k], &act[k], r, &perr[k]);
   }
   for (int k = 1; par && k < e->npass; k++) sim_servo_cache_free(&pso[k].cache);
   for (i = 0; i < e->npass && !rc; i++)
@@ -743,25 +755,33 @@ static int cut_passes(sim_prepared *p, const sim_machine *m, const plan *e, int 
 
 /* cut_passes with one servo map cache for the passes of this run (a
  * prepared object may run in several threads at once: the cache is the
- * call's own). */
-static int cut_servo(sim_prepared *p, const sim_machine *m, const plan *e, int own, sim_result *r, dyn_err *err) {
+ * call's own); near: each point's cut sought from the sample of the plan's
+ * setpoints that generates it (sim_run_prepared_near). */
+static int cut_servo(sim_prepared *p, const sim_machine *m, const plan *e, int own, int near, sim_result *r,
+                     dyn_err *err) {
   sim_servo_opts so;
   sim_servo_opts_init(&so);
-  int rc = p->opts.ideal ? DYN_OK : sim_servo_cache_create(&so.cache, err);
-  if (!rc) rc = cut_passes(p, m, e, own, &so, r, err);
+  int *gen = gen_alloc(r->piece.npts);
+  int rc = gen ? DYN_OK : dyn_err_set(err, DYN_ENOMEM, "simulation: out of memory");
+  if (!rc && !p->opts.ideal) rc = sim_servo_cache_create(&so.cache, err);
+  if (!rc) rc = cut_passes(p, m, e, own, near ? e->geom_gen : NULL, gen, &so, r, err);
   sim_servo_cache_free(&so.cache);
+  free(gen);
   return rc;
 }
 
 /* geom of a run machine whose kinematics differ from the post-processor's:
- * the setpoints (ideal axes) cut through the run machine's kinematics. */
-static int cut_geom(const sim_prepared *p, const sim_machine *m, const plan *e, sim_result *r, dyn_err *err) {
+ * the setpoints (ideal axes) cut through the run machine's kinematics
+ * (near: each point's cut sought from the plan's generating sample). */
+static int cut_geom(const sim_prepared *p, const sim_machine *m, const plan *e, int near, sim_result *r,
+                    dyn_err *err) {
   const sim_toolpath *tp = p->piece.kind == SIM_PIECE_CIRCLE ? &e->tp : &p->tp;
+  sim_contour_opts co = {sim_v3(0, 0, 0), 0, NULL, near ? e->geom_gen : NULL};
   memset(r->geom, 0, (size_t)r->piece.npts * sizeof *r->geom);
   for (int i = 0; i < e->npass; i++) {
     sim_traj set = {0};
     int rc = sim_fine_interp(&e->cmd[i], m->ctl.posctrl_cycle, &set, err);
-    if (!rc) rc = sim_contour_eval(m, &r->piece, &tp->pass[i], &set, NULL, r->geom, err);
+    if (!rc) rc = sim_contour_eval(m, &r->piece, &tp->pass[i], &set, &co, r->geom, err);
     sim_traj_free(&set);
     if (rc) return dyn_err_prefix(err, "pass %d: ideal axes", i + 1);
   }
@@ -775,7 +795,7 @@ static void add_noise(const sim_run_opts *o, sim_result *r) {
   for (int i = 0; i < r->piece.npts; i++) r->dev[i] += o->noise * sim_noise_gauss(&gen);
 }
 
-int sim_run_prepared(sim_prepared *p, const sim_machine *m, sim_result *r, dyn_err *err) {
+static int run_prepared(sim_prepared *p, const sim_machine *m, int near, sim_result *r, dyn_err *err) {
   if (!r) return dyn_err_set(err, DYN_EINVAL, "simulation: no result");
   memset(r, 0, sizeof *r);
   int rc = check_machine(p, m, err);
@@ -790,9 +810,9 @@ int sim_run_prepared(sim_prepared *p, const sim_machine *m, sim_result *r, dyn_e
   rc = e->rc;
   if (!rc) {
     r->cut_time = e->cut_time;
-    if (fields_diff(&p->fields[FL_RECUT], &e->key, m)) rc = cut_geom(p, m, e, r, err);
+    if (fields_diff(&p->fields[FL_RECUT], &e->key, m)) rc = cut_geom(p, m, e, near, r, err);
     else memcpy(r->geom, e->geom, (size_t)r->piece.npts * sizeof *r->geom);
-    if (!rc) rc = cut_servo(p, m, e, own, r, err);
+    if (!rc) rc = cut_servo(p, m, e, own, near, r, err);
   }
   plan_release(p, e, own);
   if (rc) return rc;
@@ -801,6 +821,14 @@ int sim_run_prepared(sim_prepared *p, const sim_machine *m, sim_result *r, dyn_e
   sim_zone_stats(&r->piece, r->geom, r->geom_zone, &r->geom_mean_abs, &r->geom_max_abs);
   sim_zone_stats(&r->piece, r->defl, NULL, &r->defl_mean_abs, &r->defl_max_abs);
   return DYN_OK;
+}
+
+int sim_run_prepared(sim_prepared *p, const sim_machine *m, sim_result *r, dyn_err *err) {
+  return run_prepared(p, m, 0, r, err);
+}
+
+int sim_run_prepared_near(sim_prepared *p, const sim_machine *m, sim_result *r, dyn_err *err) {
+  return run_prepared(p, m, 1, r, err);
 }
 
 int sim_run(const sim_machine *m, const sim_run_opts *o, sim_result *r, dyn_err *err) {

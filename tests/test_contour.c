@@ -1,7 +1,8 @@
 /* The contour-error engine: zero error on the developable cone, agreement
  * with a brute-force swept-cutter computation on the S piece, exact response
  * to rigid tool offsets and radius offsets, zone statistics by hand, the
- * circle's radial deviation, and the error for a point that is never cut. */
+ * circle's radial deviation, the error for a point that is never cut, and
+ * the search from a known contact against the window search. */
 #include "testutil.h"
 
 #include <math.h>
@@ -15,6 +16,7 @@
 #include "dynacc/sim/geometry/kin.h"
 #include "dynacc/sim/geometry/piece.h"
 #include "dynacc/sim/geometry/toolpath.h"
+#include "dynacc/sim/simulate.h"
 
 #define UM 1e-6
 
@@ -176,7 +178,7 @@ static void check_translation(int kind, sim_vec3 d, double tol) {
   setup_piece(&f, kind, kind == SIM_PIECE_S ? 50000 : 20000);
   double *d0 = malloc((size_t)f.pc.npts * sizeof *d0), *d1 = malloc((size_t)f.pc.npts * sizeof *d1);
   eval_all(&f, NULL, d0);
-  sim_contour_opts opt = {d, 0, NULL};
+  sim_contour_opts opt = {d, 0, NULL, NULL};
   eval_all(&f, &opt, d1);
   for (int j = 0; j < f.pc.npts; j++) {
     char what[128];
@@ -243,7 +245,7 @@ static void test_axial_translation(void **state) {
     f.tp.pass[pt->surface].eval(f.tp.pass[pt->surface].ctx, pt->u, &cl);
     double h = sim_v3_dot(sim_v3_sub(pt->p, cl.tip), cl.axis);
     double shift = (h > 0.5 * f.m.proc.flute_length) ? -2e-3 : 2e-3;
-    sim_contour_opts opt = {sim_v3_scale(cl.axis, shift), 0, NULL};
+    sim_contour_opts opt = {sim_v3_scale(cl.axis, shift), 0, NULL, NULL};
     dyn_err err;
     if (sim_contour_eval(&f.m, &f.pc, &f.tp.pass[pt->surface], &f.act[pt->surface], &opt, d1, &err))
       fail_msg("axial shift: %s", err.msg);
@@ -266,7 +268,7 @@ static void test_radius_offset(void **state) {
     setup_piece(&f, kind, kind == SIM_PIECE_S ? 50000 : 20000);
     double *d0 = malloc((size_t)f.pc.npts * sizeof *d0), *d1 = malloc((size_t)f.pc.npts * sizeof *d1);
     eval_all(&f, NULL, d0);
-    sim_contour_opts opt = {sim_v3(0, 0, 0), 5 * UM, NULL};
+    sim_contour_opts opt = {sim_v3(0, 0, 0), 5 * UM, NULL, NULL};
     eval_all(&f, &opt, d1);
     for (int j = 0; j < f.pc.npts; j++) {
       char what[128];
@@ -277,6 +279,67 @@ static void test_radius_offset(void **state) {
     free(d1);
     teardown_piece(&f);
   }
+}
+
+/* ---- the search from a known contact (sim_contour_opts.start) --------------------- */
+
+/* On the servo's actual motion of the default S piece: started from each
+ * point's generating sample, from a sample 200 samples (about 10 mm of
+ * travel) off it, or from a sample whose cutter misses the
+ * point's normal line (infinite entry: the window search), the deviation and
+ * the generating sample are those of the window search, bit for bit; the
+ * same with a rigid tool offset (the derivative's step of a set-up
+ * column), whose change is the closed form d.n (within the ripples). */
+static void check_near_start(int kind) {
+  fixture f;
+  setup_piece(&f, kind, 2);
+  /* the servo's actual motion: ripples of the fine-interpolated IPO polyline on each point's dip */
+  sim_run_opts o;
+  sim_run_opts_init(&o);
+  o.keep_motion = 1;
+  o.piece = kind;
+  sim_result r;
+  dyn_err err;
+  if (sim_run(&f.m, &o, &r, &err)) fail_msg("sim_run: %s", err.msg);
+  assert_int_equal(r.npass, f.tp.npass);
+  for (int k = 0; k < f.tp.npass; k++) sim_traj_free(&f.act[k]), f.act[k] = r.actual[k], r.actual[k] = (sim_traj){0};
+  sim_result_free(&r);
+  int n = f.pc.npts;
+  double *d0 = malloc((size_t)n * sizeof *d0), *d1 = malloc((size_t)n * sizeof *d1);
+  int *g0 = malloc((size_t)n * sizeof *g0), *g1 = malloc((size_t)n * sizeof *g1), *st = malloc((size_t)n * sizeof *st);
+  sim_contour_opts full = {sim_v3(0, 0, 0), 0, g0, NULL};
+  eval_all(&f, &full, d0);
+  /* the S piece's passes start beyond every point's reach: sample 0 is a start of infinite entry (a cone's
+   * pass starts beside its first points, where a start at sample 0 finds another dip: not a start near the
+   * contact, which is what the option is for) */
+  const int shifts[] = {0, 200, -200, -1000000};
+  size_t nshift = kind == SIM_PIECE_S ? 4 : 3;
+  for (size_t k = 0; k < nshift; k++) {
+    for (int j = 0; j < n; j++) st[j] = shifts[k] == -1000000 ? 0 : g0[j] + shifts[k];
+    sim_contour_opts near = {sim_v3(0, 0, 0), 0, g1, st};
+    eval_all(&f, &near, d1);
+    char what[96];
+    snprintf(what, sizeof what, "start at the contact %+d samples", shifts[k]);
+    tu_assert_same_bits(what, n, d1, d1, 0, "near", d0, d0, 0, "window");
+    assert_memory_equal(g1, g0, (size_t)n * sizeof *g0);
+  }
+  sim_vec3 d = sim_v3(0.6 * UM, -0.8 * UM, 0.3 * UM);
+  sim_contour_opts off = {d, 0, g1, NULL};
+  double *d2 = malloc((size_t)n * sizeof *d2);
+  eval_all(&f, &off, d2);
+  sim_contour_opts near = {d, 0, g1, g0};
+  eval_all(&f, &near, d1);
+  tu_assert_same_bits("tool offset, start at the contact", n, d1, d1, 0, "near", d2, d2, 0, "window");
+  /* d.n up to the ripples, which the offset's tangential part moves under the point (a few nm) */
+  for (int j = 0; j < n; j++) assert_close(d1[j] - d0[j], sim_v3_dot(d, f.pc.pts[j].n), 0.02 * UM, 0, "offset: d.n");
+  free(d0), free(d1), free(d2), free(g0), free(g1), free(st);
+  teardown_piece(&f);
+}
+
+static void test_near_start(void **state) {
+  (void)state;
+  check_near_start(SIM_PIECE_S);
+  check_near_start(SIM_PIECE_CONE);
 }
 
 /* ---- a point the cutter never reaches --------------------------------------------- */
@@ -387,6 +450,7 @@ int main(void) {
       cmocka_unit_test(test_s_brute_force),     cmocka_unit_test(test_translation_cone),
       cmocka_unit_test(test_translation_s),     cmocka_unit_test(test_axial_translation),
       cmocka_unit_test(test_radius_offset),     cmocka_unit_test(test_never_cut),
+      cmocka_unit_test(test_near_start),
       cmocka_unit_test(test_circle),            cmocka_unit_test(test_setup_error),
   };
   return cmocka_run_group_tests(tests, NULL, NULL);

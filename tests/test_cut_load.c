@@ -104,7 +104,7 @@ static void test_deflection_cantilever(void **state) {
     if (sim_fine_interp(&cmd, m.ctl.posctrl_cycle, &set, &err)) fail_msg("%s", err.msg);
     int *gen = malloc((size_t)pc.npts * sizeof *gen);
     double *dev = calloc((size_t)pc.npts, sizeof *dev), *defl = calloc((size_t)pc.npts, sizeof *defl);
-    sim_contour_opts co = {sim_v3(0, 0, 0), 0, gen};
+    sim_contour_opts co = {sim_v3(0, 0, 0), 0, gen, NULL};
     if (sim_contour_eval(&m, &pc, &tp.pass[p], &set, &co, dev, &err)) fail_msg("%s", err.msg);
     if (sim_cut_pass_deflection(&m, &pc, &tp.pass[p], &set, gen, defl, &err)) fail_msg("%s", err.msg);
     for (int k = 0; k < pc.npts; k++) {

@@ -22,7 +22,9 @@
  * sweeps run with opts.reuse_motion: a servo-stage field missing from the
  * kept motion's key gives a stale motion there, and an axis' servo field
  * that another axis' servo run reads (which would break taking the other
- * axes from the kept motion) a stale axis. */
+ * axes from the kept motion) a stale axis. Every run is repeated with
+ * sim_run_prepared_near (each point's cut sought from the sample of the
+ * plan's setpoints that generates it): the same bits. */
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -134,6 +136,20 @@ static int same_bits(const sim_result *a, const sim_result *b) {
          !memcmp(&a->cut_time, &b->cut_time, sizeof(double));
 }
 
+/* sim_run_prepared_near of m (each point's cut sought near the sample of
+ * the plan's setpoints that generates it) gives the bits of the fresh run
+ * f: the cutter passes every measuring point once, so the search near the
+ * contact ends where the window search does. */
+static void near_bits(sim_prepared *p, const sim_machine *m, const sim_result *f, const char *what) {
+  sim_result r;
+  dyn_err err;
+  char w[360];
+  snprintf(w, sizeof w, "%s, near", what);
+  if (sim_run_prepared_near(p, m, &r, &err)) fail_msg("%s: sim_run_prepared_near: %s", w, err.msg);
+  assert_bits(&r, f, w);
+  sim_result_free(&r);
+}
+
 typedef struct sweep_count {
   int refused, run, changed, sims;
   long motion_hits;    /* runs that took a kept motion (opts.reuse_motion) */
@@ -178,6 +194,7 @@ static sweep_count sweep(const char *label, const sim_machine *nom, const sim_ru
       if (rc) fail_msg("%s: sim_run_prepared: %s", what, err.msg);
       if (sim_run(&m, o, &f, &err)) fail_msg("%s: sim_run: %s", what, err.msg);
       assert_bits(&r, &f, what);
+      near_bits(p, &m, &f, what);
       int changed = !same_bits(&r, &r0);
       if (!(d->stages & SIM_STAGES_SIMULATION) && changed)
         fail_msg("%s: tagged as used by no simulation stage, but the result changed", what);
@@ -273,7 +290,8 @@ static void test_post_kin(void **state) {
   o.reuse_motion = 1; /* the identification's nuisance columns: the kept motion, cut through other kinematics */
   sweep_count c = sweep("S piece, post_kin", &nom, &o, sel_kin);
   assert_int_equal(c.refused, 0);
-  assert_int_equal(c.motion_hits, c.run); /* every kinematic change cut the nominal's kept motion */
+  /* every kinematic change cut the nominal's kept motion, by the window search and by the near one */
+  assert_int_equal(c.motion_hits, 2 * c.run);
   assert_true(c.changed > 0);
   o.piece = SIM_PIECE_CONE;
   nom.cone.bottom_diameter = 40e-3;

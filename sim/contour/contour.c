@@ -21,6 +21,9 @@
 /* Relative margin (of R + flute length) by which a pose's lower bound must
  * exceed the best entry so far to be skipped without the exact test. */
 #define BOUND_MARGIN 1e-9
+/* Poses within this many cutter radii of where the descent from a given
+ * start ends are searched (sim_contour_opts.start, near_best). */
+#define NEAR_RADII 0.25
 
 typedef struct cutter {
   double radius, flute;
@@ -177,17 +180,78 @@ static const pose *pose_of(pose_cache *pc, int i) {
   return &pc->pose[k];
 }
 
-/* The deviation at one measuring point. */
+/* The deviation at pt from the best sample ibest: the entry refined over
+ * continuous time in the two sample intervals around it. */
+static int point_refine(const cutter *c, const sim_traj *act, int ibest, double best, const sim_mpoint *pt,
+                        double *dev, int *gen) {
+  int n = act->n, ia = ibest > 0 ? ibest - 1 : 0, ib = ibest < n - 1 ? ibest + 1 : n - 1;
+  *dev = refine(c, act, ia, ib, pt->p, pt->n, best);
+  if (gen) *gen = ibest;
+  return DYN_OK;
+}
+
+/* The entry of sample i's pose (the pose cache's) at point pt. */
+static double sample_entry(const cutter *c, pose_cache *poses, int i, const sim_mpoint *pt) {
+  return entry(c, pose_of(poses, i), pt->p, pt->n);
+}
+
+/* How far pose b is from pose a: the largest displacement of a point of
+ * the cutter's axis between the tip and the flute's end. */
+static double pose_travel(const cutter *c, const pose *a, const pose *b) {
+  sim_vec3 dt = sim_v3_sub(b->tip, a->tip), de = sim_v3_axpy(c->flute, sim_v3_sub(b->axis, a->axis), dt);
+  return fmax(sim_v3_norm(dt), sim_v3_norm(de));
+}
+
+/* The sample of least entry at pt near sample i0, its entry in *best:
+ * downhill from i0 (only a strictly lower neighbour is taken), then over
+ * the samples whose pose is within NEAR_RADII cutter radii of the pose
+ * where that ends, since the entry along the samples is one dip (the
+ * cutter sweeping past the point) with ripples on it (the cusps of the
+ * fine-interpolated polyline, ~0.1 um a few samples apart; flat where the
+ * axes start or stop), and a change of the motion can move the least entry
+ * to a neighbouring ripple. -1 when i0 is not a sample or its entry is
+ * infinite (the cutter's axis has moved away from the point: search the
+ * window). */
+static int near_best(const cutter *c, pose_cache *poses, int n, int i0, const sim_mpoint *pt, double *best) {
+  if (i0 < 0 || i0 >= n) return -1;
+  double s = sample_entry(c, poses, i0, pt);
+  if (!isfinite(s)) return -1;
+  int i = i0;
+  for (int dir = -1; dir <= 1; dir += 2)
+    for (int j = i + dir; j >= 0 && j < n; j += dir) {
+      double t = sample_entry(c, poses, j, pt);
+      if (!(t < s)) break;
+      s = t, i = j;
+    }
+  /* in the window search's order (down, then up), so that equal entries resolve alike */
+  const pose centre = *pose_of(poses, i);
+  double reach = NEAR_RADII * c->radius, b = INFINITY;
+  int ib = -1;
+  for (int dir = -1; dir <= 1; dir += 2)
+    for (int j = dir < 0 ? i : i + 1; j >= 0 && j < n; j += dir) {
+      const pose *pj = pose_of(poses, j);
+      if (pose_travel(c, &centre, pj) > reach) break;
+      double t = entry(c, pj, pt->p, pt->n);
+      if (t < b) b = t, ib = j;
+    }
+  *best = b;
+  return ib;
+}
+
+/* The deviation at one measuring point: the least entry over the samples
+ * of the point's window (or near sample start >= 0), refined over the
+ * two sample intervals around it. */
 static int point_dev(const cutter *c, const sim_path *path, const sim_traj *act, pose_cache *poses,
-                     const sim_mpoint *pt, double *dev, int *gen, dyn_err *err) {
+                     const sim_mpoint *pt, int start, double *dev, int *gen, dyn_err *err) {
   int n = act->n;
+  double best = INFINITY;
+  int ibest = start >= 0 ? near_best(c, poses, n, start, pt, &best) : -1;
+  if (ibest >= 0) return point_refine(c, act, ibest, best, pt, dev, gen);
   int ic = first_at_or_after(act, sim_path_param_of(path, pt->u));
   if (ic >= n) ic = n - 1;
   double reach = REACH_RADII * c->radius;
   /* far above the rounding of entry and entry_bound (~1e-16 of R + flute) */
   double margin = BOUND_MARGIN * (c->radius + c->flute);
-  double best = INFINITY;
-  int ibest = -1;
   for (int dir = -1; dir <= 1; dir += 2) {
     for (int i = (dir < 0) ? ic : ic + 1; i >= 0 && i < n; i += dir) {
       const pose *ps = pose_of(poses, i);
@@ -203,14 +267,11 @@ static int point_dev(const cutter *c, const sim_path *path, const sim_traj *act,
                        "contour: measuring point %d of surface %d (u=%.6g, v=%.6g, at %.3f %.3f %.3f mm) is never "
                        "reached by the cutter",
                        pt->index, pt->surface + 1, pt->u, pt->v, pt->p.x * 1e3, pt->p.y * 1e3, pt->p.z * 1e3);
-  int ia = ibest > 0 ? ibest - 1 : 0, ib = ibest < n - 1 ? ibest + 1 : n - 1;
-  *dev = refine(c, act, ia, ib, pt->p, pt->n, best);
-  if (gen) *gen = ibest;
-  return DYN_OK;
+  return point_refine(c, act, ibest, best, pt, dev, gen);
 }
 
-static int surface_eval(const sim_piece *pc, const sim_path *path, const sim_traj *act,
-                        const cutter *c, double *dev, int *gen, dyn_err *err) {
+static int surface_eval(const sim_piece *pc, const sim_path *path, const sim_traj *act, const cutter *c,
+                        const int *start, double *dev, int *gen, dyn_err *err) {
   int surface = path->surface;
   pose_cache cache = {c, act, malloc(POSE_SLOTS * sizeof(int)), malloc(POSE_SLOTS * sizeof(pose))};
   if (!cache.tag || !cache.pose) {
@@ -221,7 +282,8 @@ static int surface_eval(const sim_piece *pc, const sim_path *path, const sim_tra
   for (int k = 0; k < POSE_SLOTS; k++) cache.tag[k] = -1;
   int rc = DYN_OK;
   for (int j = 0; j < pc->npts && rc == DYN_OK; j++)
-    if (pc->pts[j].surface == surface) rc = point_dev(c, path, act, &cache, &pc->pts[j], &dev[j], gen ? &gen[j] : NULL, err);
+    if (pc->pts[j].surface == surface)
+      rc = point_dev(c, path, act, &cache, &pc->pts[j], start ? start[j] : -1, &dev[j], gen ? &gen[j] : NULL, err);
   free(cache.tag);
   free(cache.pose);
   return rc;
@@ -337,7 +399,7 @@ int sim_contour_eval(const sim_machine *m, const sim_piece *pc, const sim_path *
   if (path->surface >= pc->nsurf)
     return dyn_err_set(err, DYN_EINVAL, "contour: path surface %d is not a surface of the piece (1 .. %d)",
                        path->surface + 1, pc->nsurf);
-  return surface_eval(pc, path, act, &c, dev, opt ? opt->gen : NULL, err);
+  return surface_eval(pc, path, act, &c, opt ? opt->start : NULL, dev, opt ? opt->gen : NULL, err);
 }
 
 void sim_zone_stats(const sim_piece *pc, const double *dev, sim_zone_stat *zs, double *mean_abs, double *max_abs) {

@@ -67,7 +67,7 @@ void tu_cut_pass(const sim_machine *plan_m, const sim_machine *act, const sim_pi
   if (sim_servo_follow(act, cmd, &so, set ? set : &own, &mot, &err)) fail_msg("servo: %s", err.msg);
   int *gen = malloc((size_t)pc->npts * sizeof *gen);
   double *defl = calloc((size_t)pc->npts, sizeof *defl);
-  sim_contour_opts co = {sim_v3(0, 0, 0), 0, gen};
+  sim_contour_opts co = {sim_v3(0, 0, 0), 0, gen, NULL};
   if (sim_contour_eval(act, pc, path, &mot, &co, dev, &err)) fail_msg("contour: %s", err.msg);
   if (path->surface >= 0 && sim_cut_pass_deflection(act, pc, path, &mot, gen, defl, &err))
     fail_msg("deflection: %s", err.msg);

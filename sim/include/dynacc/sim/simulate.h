@@ -140,7 +140,9 @@ void sim_result_free(sim_result *r);
  *     differ are simulated (a Jacobian column of one axis' servo parameter
  *     simulates one axis).
  *   never reused: the contour error of the actual motion (and the noise,
- *     from opts->seed); without reuse_motion the servo simulation.
+ *     from opts->seed); without reuse_motion the servo simulation. (The
+ *     plan's generating samples of the ideal-axes cut, one per point, serve
+ *     sim_run_prepared_near as where to look.)
  *
  * Threads: sim_run_prepared may be called from several threads at once on
  * the same object. The piece and tool path are read-only; a missing plan is
@@ -169,6 +171,19 @@ int sim_prepared_plan(sim_prepared *p, const sim_machine *m, dyn_err *err);
  * argument or a machine whose geometry differs from the prepared one (the
  * message names what differs), or the errors of sim_run. */
 int sim_run_prepared(sim_prepared *p, const sim_machine *m, sim_result *r, dyn_err *err);
+
+/* sim_run_prepared for a derivative's step (one parameter changed by a
+ * little from a machine of the same plan): the cut of each measuring point
+ * is sought near the sample of the plan's setpoints (ideal axes) that
+ * generates it, downhill and then within a quarter of the cutter radius
+ * (sim_contour_opts.start), instead of over the point's whole window; so is
+ * the ideal-axes cut of a run whose kinematics differ. The same bits as
+ * sim_run_prepared wherever the entry along the samples has a single dip
+ * within reach of that sample, which is the cutter sweeping past the point
+ * once; where a second dip is lower, it keeps the one downhill of the
+ * setpoints' contact. It depends only on the run's machine and the plan, not
+ * on what ran before. Returns as sim_run_prepared. */
+int sim_run_prepared_near(sim_prepared *p, const sim_machine *m, sim_result *r, dyn_err *err);
 
 /* Runs that took a kept actual motion instead of the servo (reuse_motion). */
 long sim_prepared_motion_hits(const sim_prepared *p);
