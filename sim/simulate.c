@@ -257,35 +257,56 @@ static const sim_blocks *prepared_blocks(sim_prepared *p, const sim_machine *m, 
   return b;
 }
 
-/* Plans every pass for the plan machine e->key and cuts it with ideal axes
+/* Plans pass i for the plan machine e->key and cuts it with ideal axes
  * (the setpoints: the commands fine-interpolated exactly as the servo model
- * does). Its kinematics, used by the planning's inverse kinematics and the
- * ideal cut, are the prepared machine's (the post-processor's; the run
- * machine's own without post_kin, checked equal). */
-static int plan_fill(sim_prepared *p, plan *e, dyn_err *err) {
+ * does) into e->geom and e->geom_gen (the pass's points), its cutting loads
+ * into e->load[i]; its cut time into *time. */
+static int plan_pass(sim_prepared *p, plan *e, const sim_toolpath *tp, int i, double *time, dyn_err *err) {
   const sim_machine *m = &e->key;
+  const sim_path *path = &tp->pass[i];
+  sim_contour_opts co = {sim_v3(0, 0, 0), 0, e->geom_gen, NULL};
+  sim_traj set = {0};
+  const sim_blocks *b = p->opts.program ? &p->opts.program[i] : prepared_blocks(p, m, i);
+  int rc = sim_pass_plan(m, path, b, p->piece.kind == SIM_PIECE_CIRCLE, &e->cmd[i], err);
+  if (!rc) rc = sim_fine_interp(&e->cmd[i], m->ctl.posctrl_cycle, &set, err);
+  if (!rc) rc = sim_contour_eval(m, &p->piece, path, &set, &co, e->geom, err);
+  if (!rc && sim_cut_active(m, path)) rc = sim_cut_pass_loads(m, &p->piece, path, &e->cmd[i], &e->load[i], err);
+  if (!rc) *time = (set.n - 1) * set.dt;
+  sim_traj_free(&set);
+  return rc ? dyn_err_prefix(err, "pass %d", i + 1) : DYN_OK;
+}
+
+/* Plans every pass (plan_pass). Its kinematics, used by the planning's
+ * inverse kinematics and the ideal cut, are the prepared machine's (the
+ * post-processor's; the run machine's own without post_kin, checked
+ * equal). The passes are independent (each writes its own points and
+ * commands): outside a parallel region they are planned at once, as
+ * cut_passes runs them; the same bits either way. */
+static int plan_fill(sim_prepared *p, plan *e, dyn_err *err) {
   const sim_toolpath *tp = &p->tp;
-  int rc = DYN_OK;
   if (p->piece.kind == SIM_PIECE_CIRCLE) {
-    rc = sim_toolpath_build(m, &p->piece, &e->tp, err);
+    int rc = sim_toolpath_build(&e->key, &p->piece, &e->tp, err);
     if (rc) return rc;
     tp = &e->tp;
   }
   e->geom = calloc((size_t)p->piece.npts + 1, sizeof *e->geom);
   e->geom_gen = gen_alloc(p->piece.npts);
   if (!e->geom || !e->geom_gen) return dyn_err_set(err, DYN_ENOMEM, "simulation: out of memory");
-  sim_contour_opts co = {sim_v3(0, 0, 0), 0, e->geom_gen, NULL};
-  for (int i = 0; i < tp->npass; i++) {
-    const sim_path *path = &tp->pass[i];
-    sim_traj set = {0};
-    const sim_blocks *b = p->opts.program ? &p->opts.program[i] : prepared_blocks(p, m, i);
-    rc = sim_pass_plan(m, path, b, p->piece.kind == SIM_PIECE_CIRCLE, &e->cmd[i], err);
-    if (!rc) rc = sim_fine_interp(&e->cmd[i], m->ctl.posctrl_cycle, &set, err);
-    if (!rc) rc = sim_contour_eval(m, &p->piece, path, &set, &co, e->geom, err);
-    if (!rc && sim_cut_active(m, path)) rc = sim_cut_pass_loads(m, &p->piece, path, &e->cmd[i], &e->load[i], err);
-    if (!rc) e->cut_time += (set.n - 1) * set.dt;
-    sim_traj_free(&set);
-    if (rc) return dyn_err_prefix(err, "pass %d", i + 1);
+  int n = tp->npass, prc[SIM_MAX_SURF] = {0};
+  double time[SIM_MAX_SURF] = {0};
+  dyn_err perr[SIM_MAX_SURF];
+  if (n > 1 && !omp_in_parallel() && omp_get_max_threads() > 1) {
+#pragma omp parallel for num_threads(2) schedule(static, 1)
+    for (int i = 0; i < n; i++) prc[i] = plan_pass(p, e, tp, i, &time[i], &perr[i]);
+  } else {
+    for (int i = 0; i < n && !(i > 0 && prc[i - 1]); i++) prc[i] = plan_pass(p, e, tp, i, &time[i], &perr[i]);
+  }
+  for (int i = 0; i < n; i++) {
+    if (prc[i]) {
+      if (err) *err = perr[i];
+      return prc[i];
+    }
+    e->cut_time += time[i];
     e->npass = i + 1;
   }
   return DYN_OK;
