@@ -23,7 +23,7 @@
 #define BOUND_MARGIN 1e-9
 /* Poses within this many cutter radii of where the descent from a given
  * start ends are searched (sim_contour_opts.start, near_best). */
-#define NEAR_RADII 0.25
+#define NEAR_RADII 0.05
 
 typedef struct cutter {
   double radius, flute;
@@ -207,7 +207,7 @@ static double pose_travel(const cutter *c, const pose *a, const pose *b) {
  * the samples whose pose is within NEAR_RADII cutter radii of the pose
  * where that ends, since the entry along the samples is one dip (the
  * cutter sweeping past the point) with ripples on it (the cusps of the
- * fine-interpolated polyline, ~0.1 um a few samples apart; flat where the
+ * fine-interpolated polyline, ~0.1 um some 10 samples apart; flat where the
  * axes start or stop), and a change of the motion can move the least entry
  * to a neighbouring ripple. -1 when i0 is not a sample or its entry is
  * infinite (the cutter's axis has moved away from the point: search the

@@ -175,7 +175,7 @@ int sim_run_prepared(sim_prepared *p, const sim_machine *m, sim_result *r, dyn_e
 /* sim_run_prepared for a derivative's step (one parameter changed by a
  * little from a machine of the same plan): the cut of each measuring point
  * is sought near the sample of the plan's setpoints (ideal axes) that
- * generates it, downhill and then within a quarter of the cutter radius
+ * generates it, downhill and then within a twentieth of the cutter radius
  * (sim_contour_opts.start), instead of over the point's whole window; so is
  * the ideal-axes cut of a run whose kinematics differ. The same bits as
  * sim_run_prepared wherever the entry along the samples has a single dip
