@@ -16,13 +16,16 @@
  * 2-thread results are bit-identical.
  *
  * Usage: bench_sim [-n RUNS] [-c CASE] [-nocv] [-v] [-servo] [-substeps] [-sens RUNS] [-stages] [-first]
- *                  [-default-malloc]
+ *                  [-columns] [-default-malloc]
  *   defaults: 11 runs, default.yaml; -nocv: no CVODES run; -v: per-axis
  *   counts; -servo: only the fast servo part; -substeps: the fast
  *   integrator without the combined cycle maps (substeps_only); -stages:
  *   only the CPU time of piece, tool path and feed plan of each pass;
  *   -first: only the first sim_run of the process (one thread), with its
  *   page faults: what one `dynacc simulate` pays on top of the steady state;
+ *   -columns: only the CPU time of each kind of the identification's
+ *   Jacobian column (a servo, a set-up and a limit column, near and with
+ *   the window search; bench_columns), one thread;
  *   -default-malloc: without dyn_keep_freed_memory (which the dynacc
  *   program calls), i.e. glibc's defaults. */
 #include <math.h>
@@ -298,6 +301,56 @@ static int bench_stages(const sim_machine *m, int runs, dyn_err *err) {
   return rc;
 }
 
+/* One kind of Jacobian column (bench_columns): a machine changed from the
+ * base by one field, run near (sim_run_prepared_near) or not. */
+typedef struct column_kind {
+  const char *what;
+  sim_machine m;
+  int near;
+} column_kind;
+
+/* CPU time of the identification's kinds of Jacobian column, one thread,
+ * on an object prepared as the identification prepares it (reuse_motion,
+ * post_kin): after the base run, each kind is run `runs` times (a kind
+ * whose plan differs plans once, and its later runs find it cached, as
+ * every column of one unknown does over the iterations only once). */
+static int bench_columns(const sim_machine *m, int runs, dyn_err *err) {
+  omp_set_num_threads(1);
+  sim_run_opts o;
+  sim_run_opts_init(&o);
+  o.post_kin = &m->kin;
+  o.reuse_motion = 1;
+  column_kind k[6];
+  int nk = 0;
+  k[nk] = (column_kind){"base point (window search)", *m, 0}, nk++;
+  k[nk] = (column_kind){"X.kv +0.1 %, window search", *m, 0}, k[nk].m.axis[SIM_X].kv *= 1.001, nk++;
+  k[nk] = (column_kind){"X.kv +0.1 %, near", *m, 1}, k[nk].m.axis[SIM_X].kv *= 1.001, nk++;
+  k[nk] = (column_kind){"set-up offset x +1 um, window", *m, 0}, k[nk].m.kin.wp_origin.x += 1e-6, nk++;
+  k[nk] = (column_kind){"set-up offset x +1 um, near", *m, 1}, k[nk].m.kin.wp_origin.x += 1e-6, nk++;
+  k[nk] = (column_kind){"A.jerk +2 % (plans), near", *m, 1}, k[nk].m.axis[SIM_A].jmax *= 1.02, nk++;
+  sim_prepared *p = NULL;
+  int rc = sim_prepared_create(m, &o, &p, err);
+  double *c = malloc(sizeof(double) * (size_t)runs);
+  if (!rc && !c) rc = DYN_ENOMEM;
+  sim_result r;
+  if (!rc && !(rc = sim_run_prepared(p, m, &r, err))) sim_result_free(&r);
+  for (int j = 0; j < nk && !rc; j++) {
+    for (int i = 0; i < runs && !rc; i++) {
+      double c0 = cpu_s();
+      rc = k[j].near ? sim_run_prepared_near(p, &k[j].m, &r, err) : sim_run_prepared(p, &k[j].m, &r, err);
+      c[i] = cpu_s() - c0;
+      if (!rc) sim_result_free(&r);
+    }
+    if (rc) break;
+    double first = c[0];
+    qsort(c, (size_t)runs, sizeof *c, cmp_double);
+    printf("%-32s threads 1  cpu first %8.2f ms  median %8.2f ms\n", k[j].what, first * 1e3, median(c, runs) * 1e3);
+  }
+  free(c);
+  sim_prepared_free(&p);
+  return rc;
+}
+
 /* Wall time (the figure), CPU time of all threads (robust against a loaded
  * machine for 1 thread), axis-steps per wall second, peak memory so far. */
 /* The first sim_run of this process, one thread: CPU time and the page
@@ -325,6 +378,7 @@ static void line(const char *what, int threads, double t, double cpu, long steps
 
 int main(int argc, char **argv) {
   int runs = 11, cv = 1, servo_only = 0, sens_runs = 3, stages_only = 0, first_only = 0, keep_memory = 1;
+  int columns_only = 0;
   const char *case_name = "default.yaml";
   for (int i = 1; i < argc; i++) {
     if (!strcmp(argv[i], "-n") && i + 1 < argc)
@@ -345,10 +399,12 @@ int main(int argc, char **argv) {
       stages_only = 1;
     else if (!strcmp(argv[i], "-first"))
       first_only = 1;
+    else if (!strcmp(argv[i], "-columns"))
+      columns_only = 1;
     else if (!strcmp(argv[i], "-default-malloc"))
       keep_memory = 0;
     else {
-      fprintf(stderr, "usage: bench_sim [-n RUNS] [-c EMBEDDED_CASE] [-nocv] [-v] [-servo] [-substeps] [-sens RUNS] [-stages] [-first] [-default-malloc]\n");
+      fprintf(stderr, "usage: bench_sim [-n RUNS] [-c EMBEDDED_CASE] [-nocv] [-v] [-servo] [-substeps] [-sens RUNS] [-stages] [-first] [-columns] [-default-malloc]\n");
       return 2;
     }
   }
@@ -362,6 +418,10 @@ int main(int argc, char **argv) {
   if (first_only) {
     rc = bench_first(&m, &err);
     return rc ? die("sim_run", rc, &err) : 0;
+  }
+  if (columns_only) {
+    rc = bench_columns(&m, runs, &err);
+    return rc ? die("columns", rc, &err) : 0;
   }
   if (stages_only) {
     rc = bench_stages(&m, runs, &err);
