@@ -47,27 +47,28 @@ void ident_sim_ctx_free(ident_sim_ctx **c) {
   *c = NULL;
 }
 
-/* sim_run_prepared of act on the controller's prepared piece: tool path and
- * feed planning's inverse kinematics of the controller, axes and the cut's
- * forward kinematics of act. */
-int ident_forward_sim(void *ctx, const sim_machine *ctl, const sim_machine *act, double *dev, dyn_err *err) {
-  (void)ctl; /* its piece, tool path and kinematics are in ctx */
+/* run (sim_run_prepared or its near variant) of act on the prepared piece of ctx, its deviations into dev. */
+static int forward_run(int (*run)(sim_prepared *, const sim_machine *, sim_result *, dyn_err *), void *ctx,
+                       const sim_machine *act, double *dev, dyn_err *err) {
   const ident_sim_ctx *c = ctx;
   sim_result r;
-  int rc = sim_run_prepared(c->prep, act, &r, err);
+  int rc = run(c->prep, act, &r, err);
   if (!rc) memcpy(dev, r.dev, (size_t)r.piece.npts * sizeof *dev);
   sim_result_free(&r);
   return rc;
 }
 
+/* sim_run_prepared of act on the controller's prepared piece: tool path and
+ * feed planning's inverse kinematics of the controller, axes and the cut's
+ * forward kinematics of act. */
+int ident_forward_sim(void *ctx, const sim_machine *ctl, const sim_machine *act, double *dev, dyn_err *err) {
+  (void)ctl; /* its piece, tool path and kinematics are in ctx */
+  return forward_run(sim_run_prepared, ctx, act, dev, err);
+}
+
 int ident_forward_sim_near(void *ctx, const sim_machine *ctl, const sim_machine *act, double *dev, dyn_err *err) {
   (void)ctl;
-  const ident_sim_ctx *c = ctx;
-  sim_result r;
-  int rc = sim_run_prepared_near(c->prep, act, &r, err);
-  if (!rc) memcpy(dev, r.dev, (size_t)r.piece.npts * sizeof *dev);
-  sim_result_free(&r);
-  return rc;
+  return forward_run(sim_run_prepared_near, ctx, act, dev, err);
 }
 
 /* ---- the model ----------------------------------------------------------- */
