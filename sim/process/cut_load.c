@@ -69,14 +69,28 @@ static void ctx_init(cut_ctx *c, const sim_machine *m) {
   sim_cut_from_machine(m, &c->mat, &c->tool);
 }
 
-static int state_kc(const cut_ctx *c, const sim_piece *pc, const sim_path *path, const sim_traj *t, int i,
-                    sim_cut_state *st, dyn_err *err) {
+/* The poses of samples i - 1, i, i + 1 (clamped to the motion): tip and axis. */
+typedef struct pose3 {
+  sim_vec3 tip[3], axis[3];
+} pose3;
+
+static void pose3_at(const sim_kin_cache *kc, const sim_traj *t, int i, pose3 *p) {
+  for (int k = 0; k < 3; k++) pose(kc, t, i - 1 + k, &p->tip[k], &p->axis[k]);
+}
+
+/* p from sample i - 1's to sample i's: one new pose (the same values as pose3_at). */
+static void pose3_next(const sim_kin_cache *kc, const sim_traj *t, int i, pose3 *p) {
+  p->tip[0] = p->tip[1], p->axis[0] = p->axis[1];
+  p->tip[1] = p->tip[2], p->axis[1] = p->axis[2];
+  pose(kc, t, i + 1, &p->tip[2], &p->axis[2]);
+}
+
+/* The cutting state at sample i of t from the poses p of samples i - 1, i, i + 1. */
+static int state_poses(const cut_ctx *c, const sim_piece *pc, const sim_path *path, const sim_traj *t, int i,
+                       const pose3 *p, sim_cut_state *st, dyn_err *err) {
   const sim_machine *m = c->m;
-  const sim_kin_cache *kc = &c->kc;
-  sim_vec3 ta, tb, aa, ab, bottom, ruling, normal;
-  pose(kc, t, i, &st->tip, &st->axis);
-  pose(kc, t, i - 1, &ta, &aa);
-  pose(kc, t, i + 1, &tb, &ab);
+  sim_vec3 ta = p->tip[0], tb = p->tip[2], bottom, ruling, normal;
+  st->tip = p->tip[1], st->axis = p->axis[1];
   int span = (i + 1 < t->n ? i + 1 : t->n - 1) - (i > 0 ? i - 1 : 0);
   sim_vec3 vel = span > 0 ? sim_v3_scale(sim_v3_sub(tb, ta), 1.0 / (span * t->dt)) : (sim_vec3){0, 0, 0};
   wall(pc, path, t->u[i], &bottom, &ruling, &normal);
@@ -96,6 +110,13 @@ static int state_kc(const cut_ctx *c, const sim_piece *pc, const sim_path *path,
   st->force = sim_v3_add(sim_v3_add(sim_v3_scale(st->ex, st->load.f[0]), sim_v3_scale(st->ey, st->load.f[1])),
                          sim_v3_scale(st->axis, st->load.f[2]));
   return DYN_OK;
+}
+
+static int state_kc(const cut_ctx *c, const sim_piece *pc, const sim_path *path, const sim_traj *t, int i,
+                    sim_cut_state *st, dyn_err *err) {
+  pose3 p;
+  pose3_at(&c->kc, t, i, &p);
+  return state_poses(c, pc, path, t, i, &p, st, err);
 }
 
 int sim_cut_state_at(const sim_machine *m, const sim_piece *pc, const sim_path *path, const sim_traj *t, int i,
@@ -136,9 +157,12 @@ int sim_cut_pass_loads(const sim_machine *m, const sim_piece *pc, const sim_path
   if (!sim_cut_active(m, path)) return DYN_OK;
   cut_ctx c;
   ctx_init(&c, m);
+  pose3 p;
   for (int i = 0; i < t->n; i++) {
     sim_cut_state st;
-    rc = state_kc(&c, pc, path, t, i, &st, err);
+    if (i == 0) pose3_at(&c.kc, t, 0, &p);
+    else pose3_next(&c.kc, t, i, &p);
+    rc = state_poses(&c, pc, path, t, i, &p, &st, err);
     if (rc) {
       sim_traj_free(out);
       return rc;
