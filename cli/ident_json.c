@@ -174,6 +174,7 @@ static int estimate_of(const cJSON *u, const ident_unknown *iu, ident_estimate *
   e->identifiable = bool_of(u, "identifiable");
   e->undetermined = bool_of(u, "undetermined");
   e->at_bound = (int)at_bound;
+  e->std_profile = bool_of(u, "std_profile");
   e->in_kv_level = bool_of(u, "in_kv_level");
   const char *hr = str_of(u, "held_reason");
   e->held.partner = -1;

@@ -585,6 +585,7 @@ cJSON *cli_unknown_json(const ident_unknown *u, const ident_estimate *e, int ful
     cJSON_AddBoolToObject(o, "held", e->held.reason != IDENT_HELD_NO);
     cJSON_AddBoolToObject(o, "undetermined", e->undetermined);
     cJSON_AddNumberToObject(o, "at_bound", e->at_bound);
+    cJSON_AddBoolToObject(o, "std_profile", e->std_profile);
     cJSON_AddStringToObject(o, "determined_by", cli_determined_by(e->prior_dominated));
     cJSON_AddNumberToObject(o, "prior_std_ratio", e->prior_std_ratio);
     cJSON_AddNumberToObject(o, "level_slope", e->level_slope);

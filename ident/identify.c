@@ -82,6 +82,7 @@ typedef struct solve_ctx {
   double t0;          /* when ident_solve began */
   int solves_left;
   int skipped;        /* a start or the sigma re-solve was left out at the time limit */
+  const int *held;    /* NULL, or n flags: unknowns the solve holds where they start (a profile) */
 } solve_ctx;
 
 /* Seconds the next solve may take: 0 = no limit, < 0 = none left. */
@@ -146,6 +147,7 @@ static void solve_ceres(ident_model *mod, const ident_set *s, const ident_opts *
   int mc = m + ident_model_ncoupled(mod);
   so->rc = ident_lsq_create(n, mc + n, ident_model_residual_prior, ident_model_jacobian_prior, mod, &p, err);
   if (!so->rc) so->rc = ident_lsq_set_bounds(p, lo, hi, err);
+  if (!so->rc && c->held) so->rc = ident_lsq_set_constant(p, c->held, err);
   if (!so->rc) {
     so->rc = ident_lsq_solve(p, &lo_opts, x, &sum, err);
     so->status = sum.termination;
@@ -306,6 +308,72 @@ static void fill_estimates(const ident_set *s, const ident_opts *o, const double
     }
 }
 
+/* ---- the profile check of the planner limits ------------------------------ */
+
+static int usable(const solve_out *so);
+
+/* Half the sum of squares of the solver's residuals (data, coupled, prior rows) at x. */
+static int objective(ident_model *mod, const double *x, double *cost) {
+  int mr = ident_model_m(mod) + ident_model_ncoupled(mod) + ident_model_set(mod)->n;
+  double *r = malloc((size_t)mr * sizeof *r);
+  int rc = !r ? DYN_ENOMEM : ident_model_residual_prior(mod, x, r) ? DYN_ESOLVER : DYN_OK;
+  double ss = 0;
+  for (int i = 0; !rc && i < mr; i++) ss += r[i] * r[i];
+  free(r);
+  *cost = 0.5 * ss;
+  return rc;
+}
+
+/* Unknown j's std widened to sec (p units), its covariances scaled alike (the correlations stay). */
+static void widen(const ident_set *s, int j, double sec, ident_result *r) {
+  int n = s->n;
+  ident_estimate *e = &r->est[j];
+  double f = sec / e->p_std;
+  for (int i = 0; i < n; i++) r->cov[(size_t)i * n + j] *= f, r->cov[(size_t)j * n + i] *= f;
+  e->p_std = sec;
+  e->std = sec * ident_unknown_edge_scale(&s->u[j]);
+  e->std_profile = 1;
+}
+
+/* For each planner limit (accel, jerk: a piecewise response, sec. 6a) more
+ * than IDENT_PROFILE_Z of its std from the nominal at the solution x: the
+ * solve again with it held at the nominal and the others free, from x. When
+ * the objective rises by less than the linearised std says (its std more
+ * than IDENT_PROFILE_WIDEN times larger: below that, the finite-difference
+ * Jacobian's own error), its std becomes |p| / sqrt(2 rise) (the
+ * profile's), and identifiable is judged again.
+ * Ceres only (Ipopt: unchanged); skipped past the time limit. */
+static int profile_limits(ident_model *mod, const ident_set *s, const ident_opts *o, const double *x,
+                          ident_result *r, solve_ctx *c, dyn_err *err) {
+  int n = s->n, checked = 0;
+  double c1 = 0;
+  for (int j = 0; j < n && o->solver == IDENT_SOLVER_CERES; j++) {
+    const ident_unknown *u = &s->u[j];
+    ident_estimate *e = &r->est[j];
+    if (u->kind != IDENT_U_SERVO || (u->mode != SIM_SENS_ACCEL && u->mode != SIM_SENS_JERK)) continue;
+    if (e->at_bound || !(fabs(x[j]) > IDENT_PROFILE_Z * e->p_std) || time_left(c) < 0) continue;
+    if (!checked++ && objective(mod, x, &c1))
+      return dyn_err_set(err, DYN_ESOLVER, "identify: residual at the solution: %s", ident_model_last_error(mod)->msg);
+    double xp[IDENT_MAX_UNKNOWNS];
+    int held[IDENT_MAX_UNKNOWNS] = {0};
+    memcpy(xp, x, (size_t)n * sizeof *xp);
+    xp[j] = 0, held[j] = 1;
+    solve_ctx pc = *c;
+    pc.phase = "profile of a limit", pc.held = held, pc.solves_left = 0;
+    solve_out so;
+    solve_one(mod, s, o, xp, &so, &pc, err);
+    if (!usable(&so)) return so.rc;
+    double cp = 0;
+    if (objective(mod, xp, &cp))
+      return dyn_err_set(err, DYN_ESOLVER, "identify: residual of the profile: %s", ident_model_last_error(mod)->msg);
+    r->profile_iterations += so.iterations;
+    double rise = 2 * (cp - c1), sec = rise > 0 ? fabs(x[j]) / sqrt(rise) : fabs(x[j]);
+    if (sec > IDENT_PROFILE_WIDEN * e->p_std) widen(s, j, sec, r);
+    e->identifiable = !e->undetermined && e->p_std < o->identifiable_ratio * u->prior;
+  }
+  return DYN_OK;
+}
+
 /* ---- the driver ---------------------------------------------------------- */
 
 /* A solve whose x is a result: converged, stopped at the limit, or a solver
@@ -431,6 +499,7 @@ static int solve_kept(ident_model *mod, const ident_opts *o, const ident_set *fu
   int undet[IDENT_MAX_UNKNOWNS];
   if ((rc = covariance(mod, s, x, r->cov, undet, err))) return rc;
   fill_estimates(s, o, x, undet, r);
+  if ((rc = profile_limits(mod, s, o, x, r, c, err))) return rc;
   unsigned char in[IDENT_MAX_UNKNOWNS];
   r->kv_level_prior = ident_model_kv_level(mod, in, &r->kv_level_center);
   for (int j = 0; j < n; j++) r->est[j].in_kv_level = in[j];

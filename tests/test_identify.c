@@ -654,13 +654,100 @@ static void test_forward_kinematics(void **state) {
   ident_sim_ctx_free(&c);
 }
 
+/* ---- the profile check of a planner limit (docs/identify.md sec. 6a) -------- */
+
+/* A piecewise response to A's acceleration limit: dev_i = g_i h(p) with
+ * h(p) = p + K max(0, p - 0.02)^2, p its relative change; steep above 2 %. */
+typedef struct kink {
+  int npts;
+  double g[200], K;
+} kink;
+
+static double kink_h(const kink *k, double p) { return p + k->K * fmax(0, p - 0.02) * fmax(0, p - 0.02); }
+
+static int kink_forward(void *ctx, const sim_machine *ctl, const sim_machine *act, double *dev, dyn_err *err) {
+  (void)err;
+  const kink *k = ctx;
+  double p = act->axis[SIM_A].amax / ctl->axis[SIM_A].amax - 1;
+  for (int i = 0; i < k->npts; i++) dev[i] = k->g[i] * kink_h(k, p);
+  return 0;
+}
+
+/* The objective the solver minimises, 1/2 (|r / sigma|^2 + (p / prior)^2), at p. */
+static double kink_cost(const kink *k, const double *y, double sigma, double prior, double p) {
+  double ss = 0;
+  for (int i = 0; i < k->npts; i++) ss += pow((k->g[i] * kink_h(k, p) - y[i]) / sigma, 2);
+  return 0.5 * (ss + pow(p / prior, 2));
+}
+
+/* A.accel alone, measured at p = 8 % (h 0.80 with K = 200): the
+ * linearised std at the estimate sees the steep slope h' = 25, but moving
+ * the limit back to its nominal raises the objective only by what h(p)
+ * says, so the std is the profile's |p| / sqrt(2 rise), from the closed
+ * form of the objective; with K = 0 (linear) the std is the linear one and
+ * not flagged. */
+static void test_profile_limit(void **state) {
+  (void)state;
+  for (int kk = 0; kk < 2; kk++) {
+    sim_machine m = load_default();
+    ident_set s;
+    dyn_err err;
+    assert_int_equal(ident_set_build(&m, "A.accel", 0, &s, &err), 0);
+    sim_piece pc;
+    assert_int_equal(sim_piece_build(&m, SIM_PIECE_S, &pc, &err), 0);
+    kink *k = calloc(1, sizeof *k);
+    k->npts = pc.npts;
+    k->K = kk == 0 ? 200 : 0;
+    double y[200];
+    unsigned char present[200];
+    double ptrue = kk == 0 ? 0.08 : 0.8; /* the same h: 0.80 */
+    for (int i = 0; i < k->npts; i++) {
+      k->g[i] = 1e-6 * (0.6 + sin(2.7 * i));
+      y[i] = k->g[i] * kink_h(k, ptrue) + 1e-6 * sin(97.0 * i * i + 1.3);
+      present[i] = 1;
+    }
+    sim_meas ms = {.npts = k->npts, .npresent = k->npts, .dev = y, .present = present};
+    ident_model_opts mo;
+    ident_model_opts_init(&mo);
+    mo.forward = kink_forward;
+    mo.forward_ctx = k;
+    ident_model *mod = NULL;
+    assert_int_equal(ident_model_create(&m, &s, &pc, &ms, &mo, &mod, &err), 0);
+    ident_opts o;
+    ident_opts_init(&o);
+    o.noise = 1e-6;
+    o.no_screen = 1;
+    ident_result r;
+    assert_int_equal(ident_solve(mod, &o, &r, &err), 0);
+    double p = r.est[0].p, prior = s.u[0].prior;
+    double rise = 2 * (kink_cost(k, y, 1e-6, prior, 0) - kink_cost(k, y, 1e-6, prior, p));
+    double hp = 1 + 2 * k->K * fmax(0, p - 0.02), gg = 0;
+    for (int i = 0; i < k->npts; i++) gg += k->g[i] * k->g[i] / 1e-12;
+    double lin = 1 / sqrt(gg * hp * hp + 1 / (prior * prior));
+    printf("K %g: p %.5f, std %.5f (linearised %.5f, profile %.5f), profile flag %d\n", k->K, p, r.est[0].p_std, lin,
+           fabs(p) / sqrt(rise), r.est[0].std_profile);
+    if (kk == 0) {
+      assert_true(r.est[0].std_profile);
+      assert_close(r.est[0].p_std, fabs(p) / sqrt(rise), 0, 1e-3, "piecewise: the profile's std");
+      assert_true(r.est[0].p_std > 2 * lin);
+    } else {
+      assert_false(r.est[0].std_profile);
+      assert_close(r.est[0].p_std, lin, 0, 1e-3, "linear: the linearised std");
+    }
+    ident_result_free(&r);
+    ident_model_free(&mod);
+    sim_piece_free(&pc);
+    free(k);
+  }
+}
+
 int main(void) {
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(test_mapping_round_trip),     cmocka_unit_test(test_linear_ceres),
       cmocka_unit_test(test_linear_sigma_estimated), cmocka_unit_test(test_linear_ipopt),
       cmocka_unit_test(test_forward_matches_sim_run), cmocka_unit_test(test_linear_common_kv),
       cmocka_unit_test(test_forward_kinematics),     cmocka_unit_test(test_linear_screened), cmocka_unit_test(test_linear_kv_level), cmocka_unit_test(test_linear_lack_of_fit),
-      cmocka_unit_test(test_screen_rules),
+      cmocka_unit_test(test_screen_rules),          cmocka_unit_test(test_profile_limit),
   };
   return cmocka_run_group_tests(tests, NULL, NULL);
 }

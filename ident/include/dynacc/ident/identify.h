@@ -44,6 +44,12 @@ enum { IDENT_U_SERVO = 0, IDENT_U_NUISANCE = 1 };
 #define IDENT_PRIOR_VEL_LOOP 0.30      /* relative change of Kvp (Ti the opposite) */
 #define IDENT_PRIOR_ACCEL 0.50         /* relative */
 #define IDENT_PRIOR_JERK 0.50          /* relative */
+/* A planner limit farther than this many stds from its nominal is checked by
+ * its profile (docs/identify.md sec. 6a). */
+#define IDENT_PROFILE_Z 2.0
+/* ... and its std replaced by the profile's when that is more than this many
+ * times the linearised one. */
+#define IDENT_PROFILE_WIDEN 1.05
 #define IDENT_PRIOR_BACKLASH_MM 0.05   /* mm at the piece */
 #define IDENT_PRIOR_SETUP_MM 0.05
 #define IDENT_PRIOR_SETUP_DEG 0.02
@@ -339,6 +345,9 @@ typedef struct ident_estimate {
   int undetermined;           /* the data alone leave it undetermined (covariance null space) */
   int identifiable;           /* !undetermined, !prior_dominated and p_std < identifiable_ratio * prior */
   int at_bound;               /* -1 lower, +1 upper, 0 inside */
+  int std_profile;            /* std widened by the profile check (a planner limit whose objective rises
+                                 less toward its nominal than the linearised std says; docs/identify.md
+                                 sec. 6a) */
   double prior_std_ratio;     /* posterior std / its std under the priors alone (ident_prior_std) */
   double level_slope;         /* a kv of the level: how its relative change moves with the level */
   int prior_dominated;        /* held, or ident_prior_dominated: "determined_by": "prior" */
@@ -372,6 +381,7 @@ typedef struct ident_result {
                                  or Ipopt's ApplicationReturnStatus ("Restoration_Failed") */
   char hint[240];             /* what to do about it (ident_lsq_hint / ident_nlp_hint); "" when converged */
   int iterations;             /* of the kept start, all its solves */
+  int profile_iterations;     /* of the profile checks' solves (docs/identify.md sec. 6a) */
   int nstarts;                /* starts tried */
   int start_kept;             /* 0 nominal, 1 CE */
   double rms_um;              /* RMS of the data residuals (dev_model - dev_meas), um */
