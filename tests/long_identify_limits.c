@@ -9,6 +9,8 @@
  *     docs/sensitivity.md);
  *   - machine-b-fast with the A acceleration limit MD32300 30 % low, and
  *     with the A speed loop 30 % weak: each recovered within 10 % and 3 std;
+ *   - machine-b-soft-a (A's speed loop at half bandwidth) with that loop a
+ *     further 20 % weak, every unknown and the nuisance set free: recovered;
  *   - the same two faults over 12 noise seeds each, with the nuisance set as
  *     `dynacc identify` takes it: the normalised errors (estimate - truth) /
  *     std of the speed loop and the acceleration limit have an RMS near 1
@@ -147,6 +149,35 @@ static void test_a_speed_loop(void **state) {
   ident_result_free(&r);
 }
 
+/* The shipped machine-b-soft-a (machine-b-fast with A's speed loop at half
+ * bandwidth, where A's velocity-loop row is 1.29 um, docs/sensitivity.md):
+ * a further 20 % weaker A loop (Kvp x 0.8, Ti x 1.2) is recovered with every
+ * unknown and the nuisance set free, as `dynacc identify` takes them, and the
+ * acceleration limits of A and B, whose rows there are 4.3 and 1.5 um, stay
+ * identifiable and within 3 std of their nominal. Seed 11 is the one where
+ * the linearised std alone put A's untouched limit 8 std off (0.3279 +-
+ * 0.0036 rev/s^2); the profile check (docs/identify.md sec. 6a) gives it
+ * the std the objective supports (2.7 std here). */
+static void test_soft_a_speed_loop(void **state) {
+  (void)state;
+  const char *faults[] = {"A.kvp*=0.8", "A.ti_ms*=1.2", NULL};
+  ident_set s;
+  ident_result r;
+  blind_seed("cases/machine-b-soft-a.yaml", faults, NULL, 11, 1, 0, &s, &r);
+  assert_true(r.converged);
+  recovered(&r, find(&s, "A.vel_loop"), 0.45 * 0.8, "A speed loop Kvp (N m s/rad)");
+  const char *acc[] = {"A.accel", "B.accel"};
+  const double nominal[] = {0.3, 0.5};
+  for (int k = 0; k < 2; k++) {
+    int j = find(&s, acc[k]);
+    assert_true(r.est[j].identifiable);
+    if (!(fabs(r.est[j].value - nominal[k]) < 3 * r.est[j].std))
+      fail_msg("%s: %g is %.1f std from its nominal %g", acc[k], r.est[j].value,
+               fabs(r.est[j].value - nominal[k]) / r.est[j].std, nominal[k]);
+  }
+  ident_result_free(&r);
+}
+
 /* Mean, RMS and largest |z| of n normalised errors. */
 static void z_stats(const double *z, int n, double out[3]) {
   out[0] = out[1] = out[2] = 0;
@@ -195,6 +226,7 @@ static void test_coverage(void **state) {
 
 int main(void) {
   const struct CMUnitTest tests[] = {cmocka_unit_test(test_a_jerk), cmocka_unit_test(test_a_accel),
-                                     cmocka_unit_test(test_a_speed_loop), cmocka_unit_test(test_coverage)};
+                                     cmocka_unit_test(test_a_speed_loop), cmocka_unit_test(test_soft_a_speed_loop),
+                                     cmocka_unit_test(test_coverage)};
   return cmocka_run_group_tests(tests, NULL, NULL);
 }

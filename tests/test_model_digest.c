@@ -31,7 +31,8 @@ typedef struct digest_case {
 static const digest_case cases[] = {
     {"default.yaml", "s", SIM_PIECE_S},         {"default.yaml", "cone", SIM_PIECE_CONE},
     {"default.yaml", "circle", SIM_PIECE_CIRCLE}, {"default-ffw.yaml", "s", SIM_PIECE_S},
-    {"machine-b.yaml", "s", SIM_PIECE_S},
+    {"machine-b.yaml", "s", SIM_PIECE_S},       {"machine-b-fast.yaml", "s", SIM_PIECE_S},
+    {"machine-b-soft-a.yaml", "s", SIM_PIECE_S},
 };
 #define NCASES (int)(sizeof cases / sizeof cases[0])
 
