@@ -552,12 +552,13 @@ void cli_identifiable_text(const ident_set *s, const ident_estimate *e, char *bu
     else snprintf(buf, n, "no (held: collinear with %s)", partner);
     return;
   }
-  snprintf(buf, n, "%s%s",
+  snprintf(buf, n, "%s%s%s",
            e->identifiable     ? "yes"
            : e->undetermined   ? "no (undetermined)"
            : e->in_kv_level && fabs(e->level_slope) >= IDENT_LEVEL_SLOPE ? "no (the Kv level's prior; ratio below)"
                                : "no (prior)",
-           e->at_bound ? (e->at_bound < 0 ? ", at lower bound" : ", at upper bound") : "");
+           e->at_bound ? (e->at_bound < 0 ? ", at lower bound" : ", at upper bound") : "",
+           e->std_profile ? ", std from the profile" : "");
 }
 
 cJSON *cli_run_json(const ident_result *r) {
