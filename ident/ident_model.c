@@ -252,8 +252,8 @@ static void whiten(const ident_model *mod, const double *d, double *r) {
 }
 
 /* One simulation of the unknowns s at p into dev; thread-safe (own machine
- * copy); step: p is a derivative's step from a point simulated before (its
- * cut is sought from that point's, ident_forward_sim_near). */
+ * copy); step: p is a derivative's step (each point's cut sought near the
+ * plan's setpoint contact, ident_forward_sim_near). */
 static int simulate_set(const ident_model *mod, const ident_set *s, const double *p, int step, double *dev,
                         dyn_err *err) {
   sim_machine act;

@@ -311,6 +311,7 @@ static void fill_estimates(const ident_set *s, const ident_opts *o, const double
 /* ---- the profile check of the planner limits ------------------------------ */
 
 static int usable(const solve_out *so);
+static int timed_out(const solve_out *so, int solver);
 
 /* Half the sum of squares of the solver's residuals (data, coupled, prior rows) at x. */
 static int objective(ident_model *mod, const double *x, double *cost) {
@@ -341,33 +342,38 @@ static void widen(const ident_set *s, int j, double sec, ident_result *r) {
  * the objective rises by less than the linearised std says (its std more
  * than IDENT_PROFILE_WIDEN times larger: below that, the finite-difference
  * Jacobian's own error), its std becomes |p| / sqrt(2 rise) (the
- * profile's), and identifiable is judged again.
- * Ceres only (Ipopt: unchanged); skipped past the time limit. */
+ * profile's; times the lack-of-fit inflation, so after ident_fit_check),
+ * and identifiable is judged again; a held solve that ends below the
+ * solution gives |p|. A profile solve that fails, or none left at the time
+ * limit, leaves the linearised std (a solve stopped by the limit marks the
+ * result time-limited). Ceres only (Ipopt: unchanged). */
 static int profile_limits(ident_model *mod, const ident_set *s, const ident_opts *o, const double *x,
                           ident_result *r, solve_ctx *c, dyn_err *err) {
   int n = s->n, checked = 0;
-  double c1 = 0;
+  double c1 = 0, f = r->std_inflation > 0 ? r->std_inflation : 1;
   for (int j = 0; j < n && o->solver == IDENT_SOLVER_CERES; j++) {
     const ident_unknown *u = &s->u[j];
     ident_estimate *e = &r->est[j];
     if (u->kind != IDENT_U_SERVO || (u->mode != SIM_SENS_ACCEL && u->mode != SIM_SENS_JERK)) continue;
     if (e->at_bound || !(fabs(x[j]) > IDENT_PROFILE_Z * e->p_std) || time_left(c) < 0) continue;
-    if (!checked++ && objective(mod, x, &c1))
-      return dyn_err_set(err, DYN_ESOLVER, "identify: residual at the solution: %s", ident_model_last_error(mod)->msg);
-    double xp[IDENT_MAX_UNKNOWNS];
+    int orc = !checked++ ? objective(mod, x, &c1) : DYN_OK;
+    if (orc)
+      return dyn_err_set(err, orc, "identify: residual at the solution: %s",
+                         orc == DYN_ENOMEM ? "out of memory" : ident_model_last_error(mod)->msg);
+    double xp[IDENT_MAX_UNKNOWNS], cp = 0;
     int held[IDENT_MAX_UNKNOWNS] = {0};
     memcpy(xp, x, (size_t)n * sizeof *xp);
     xp[j] = 0, held[j] = 1;
     solve_ctx pc = *c;
     pc.phase = "profile of a limit", pc.held = held, pc.solves_left = 0;
     solve_out so;
-    solve_one(mod, s, o, xp, &so, &pc, err);
-    if (!usable(&so)) return so.rc;
-    double cp = 0;
-    if (objective(mod, xp, &cp))
-      return dyn_err_set(err, DYN_ESOLVER, "identify: residual of the profile: %s", ident_model_last_error(mod)->msg);
+    dyn_err perr;
+    dyn_err_clear(&perr);
+    solve_one(mod, s, o, xp, &so, &pc, &perr);
+    if (timed_out(&so, o->solver)) c->skipped = 1;
+    if (!usable(&so) || objective(mod, xp, &cp)) continue;
     r->profile_iterations += so.iterations;
-    double rise = 2 * (cp - c1), sec = rise > 0 ? fabs(x[j]) / sqrt(rise) : fabs(x[j]);
+    double chi2 = 2 * (cp - c1), sec = f * (chi2 > 0 ? fabs(x[j]) / sqrt(chi2) : fabs(x[j]));
     if (sec > IDENT_PROFILE_WIDEN * e->p_std) widen(s, j, sec, r);
     e->identifiable = !e->undetermined && e->p_std < o->identifiable_ratio * u->prior;
   }
@@ -499,13 +505,14 @@ static int solve_kept(ident_model *mod, const ident_opts *o, const ident_set *fu
   int undet[IDENT_MAX_UNKNOWNS];
   if ((rc = covariance(mod, s, x, r->cov, undet, err))) return rc;
   fill_estimates(s, o, x, undet, r);
-  if ((rc = profile_limits(mod, s, o, x, r, c, err))) return rc;
   unsigned char in[IDENT_MAX_UNKNOWNS];
   r->kv_level_prior = ident_model_kv_level(mod, in, &r->kv_level_center);
   for (int j = 0; j < n; j++) r->est[j].in_kv_level = in[j];
   ident_opts fo = *o; /* past the time limit: the test, but no simulations for the suspects */
   if (stopped || c->skipped || time_left(c) < 0) fo.no_suspects = 1;
   if ((rc = ident_fit_check(mod, &fo, full, x, r, err))) return rc;
+  /* last: its solves leave the model's caches elsewhere than x */
+  if ((rc = profile_limits(mod, s, o, x, r, c, err))) return rc;
   take_status(&best, r);
   if (stopped || c->skipped) mark_time_limited(o, r);
   r->iterations = iterations;

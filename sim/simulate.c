@@ -273,15 +273,16 @@ static int plan_pass(sim_prepared *p, plan *e, const sim_toolpath *tp, int i, do
   if (!rc && sim_cut_active(m, path)) rc = sim_cut_pass_loads(m, &p->piece, path, &e->cmd[i], &e->load[i], err);
   if (!rc) *time = (set.n - 1) * set.dt;
   sim_traj_free(&set);
-  return rc ? dyn_err_prefix(err, "pass %d", i + 1) : DYN_OK;
+  if (rc) dyn_err_prefix(err, "pass %d", i + 1);
+  return rc;
 }
 
 /* Plans every pass (plan_pass). Its kinematics, used by the planning's
  * inverse kinematics and the ideal cut, are the prepared machine's (the
  * post-processor's; the run machine's own without post_kin, checked
  * equal). The passes are independent (each writes its own points and
- * commands): outside a parallel region they are planned at once, as
- * cut_passes runs them; the same bits either way. */
+ * commands): outside a parallel region and with more than one thread they
+ * are planned at once (two threads); the same bits either way. */
 static int plan_fill(sim_prepared *p, plan *e, dyn_err *err) {
   const sim_toolpath *tp = &p->tp;
   if (p->piece.kind == SIM_PIECE_CIRCLE) {
@@ -295,6 +296,7 @@ static int plan_fill(sim_prepared *p, plan *e, dyn_err *err) {
   int n = tp->npass, prc[SIM_MAX_SURF] = {0};
   double time[SIM_MAX_SURF] = {0};
   dyn_err perr[SIM_MAX_SURF];
+  for (int i = 0; i < n; i++) dyn_err_clear(&perr[i]);
   if (n > 1 && !omp_in_parallel() && omp_get_max_threads() > 1) {
 #pragma omp parallel for num_threads(2) schedule(static, 1)
     for (int i = 0; i < n; i++) prc[i] = plan_pass(p, e, tp, i, &time[i], &perr[i]);

@@ -284,7 +284,7 @@ static void test_radius_offset(void **state) {
 /* ---- the search from a known contact (sim_contour_opts.start) --------------------- */
 
 /* On the servo's actual motion of the default S piece: started from each
- * point's generating sample, from a sample 200 samples (about 10 mm of
+ * point's generating sample, from a sample 200 samples (about 2.7 mm of
  * travel) off it, or from a sample whose cutter misses the
  * point's normal line (infinite entry: the window search), the deviation and
  * the generating sample are those of the window search, bit for bit; the

@@ -204,15 +204,17 @@ static double pose_travel(const cutter *c, const pose *a, const pose *b) {
 
 /* The sample of least entry at pt near sample i0, its entry in *best:
  * downhill from i0 (only a strictly lower neighbour is taken), then over
- * the samples whose pose is within NEAR_RADII cutter radii of the pose
- * where that ends, since the entry along the samples is one dip (the
- * cutter sweeping past the point) with ripples on it (the cusps of the
- * fine-interpolated polyline, ~0.1 um some 10 samples apart; flat where the
- * axes start or stop), and a change of the motion can move the least entry
- * to a neighbouring ripple. -1 when i0 is not a sample or its entry is
- * infinite (the cutter's axis has moved away from the point: search the
- * window). */
-static int near_best(const cutter *c, pose_cache *poses, int n, int i0, const sim_mpoint *pt, double *best) {
+ * the samples on either side of where that ends up to the first whose pose
+ * is more than NEAR_RADII cutter radii away, since the entry along the
+ * samples is one dip (the cutter sweeping past the point) with ripples on
+ * it (the cusps of the fine-interpolated polyline, ~0.1 um some 10 samples
+ * apart; flat where the axes start or stop), and a change of the motion
+ * can move the least entry to a neighbouring ripple. That range is scanned
+ * in the window search's order from ic (down from ic, then up from ic + 1),
+ * so that equal entries (a motion standing still) resolve alike. -1 when
+ * i0 is not a sample or its entry is infinite (the cutter's axis has moved
+ * away from the point: search the window). */
+static int near_best(const cutter *c, pose_cache *poses, int n, int i0, int ic, const sim_mpoint *pt, double *best) {
   if (i0 < 0 || i0 >= n) return -1;
   double s = sample_entry(c, poses, i0, pt);
   if (!isfinite(s)) return -1;
@@ -223,17 +225,20 @@ static int near_best(const cutter *c, pose_cache *poses, int n, int i0, const si
       if (!(t < s)) break;
       s = t, i = j;
     }
-  /* in the window search's order (down, then up), so that equal entries resolve alike */
   const pose centre = *pose_of(poses, i);
   double reach = NEAR_RADII * c->radius, b = INFINITY;
-  int ib = -1;
-  for (int dir = -1; dir <= 1; dir += 2)
-    for (int j = dir < 0 ? i : i + 1; j >= 0 && j < n; j += dir) {
-      const pose *pj = pose_of(poses, j);
-      if (pose_travel(c, &centre, pj) > reach) break;
-      double t = entry(c, pj, pt->p, pt->n);
-      if (t < b) b = t, ib = j;
-    }
+  int lo = i, hi = i, ib = -1;
+  while (lo > 0 && pose_travel(c, &centre, pose_of(poses, lo - 1)) <= reach) lo--;
+  while (hi < n - 1 && pose_travel(c, &centre, pose_of(poses, hi + 1)) <= reach) hi++;
+  int down = ic < lo ? lo - 1 : ic > hi ? hi : ic; /* the window meets [lo, hi] going down from here, */
+  for (int j = down; j >= lo; j--) {
+    double t = sample_entry(c, poses, j, pt);
+    if (t < b) b = t, ib = j;
+  }
+  for (int j = down + 1 > lo ? down + 1 : lo; j <= hi; j++) { /* then going up */
+    double t = sample_entry(c, poses, j, pt);
+    if (t < b) b = t, ib = j;
+  }
   *best = b;
   return ib;
 }
@@ -245,10 +250,10 @@ static int point_dev(const cutter *c, const sim_path *path, const sim_traj *act,
                      const sim_mpoint *pt, int start, double *dev, int *gen, dyn_err *err) {
   int n = act->n;
   double best = INFINITY;
-  int ibest = start >= 0 ? near_best(c, poses, n, start, pt, &best) : -1;
-  if (ibest >= 0) return point_refine(c, act, ibest, best, pt, dev, gen);
   int ic = first_at_or_after(act, sim_path_param_of(path, pt->u));
   if (ic >= n) ic = n - 1;
+  int ibest = start >= 0 ? near_best(c, poses, n, start, ic, pt, &best) : -1;
+  if (ibest >= 0) return point_refine(c, act, ibest, best, pt, dev, gen);
   double reach = REACH_RADII * c->radius;
   /* far above the rounding of entry and entry_bound (~1e-16 of R + flute) */
   double margin = BOUND_MARGIN * (c->radius + c->flute);

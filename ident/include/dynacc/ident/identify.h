@@ -134,10 +134,10 @@ typedef int (*ident_forward_fn)(void *ctx, const sim_machine *ctl, const sim_mac
  * show. ctl == act gives sim_run's dev (no noise). ctx is a
  * const ident_sim_ctx *. */
 int ident_forward_sim(void *ctx, const sim_machine *ctl, const sim_machine *act, double *dev, dyn_err *err);
-/* ident_forward_sim for a derivative's step from a machine simulated on ctx
- * before (sim_run_prepared_near: each point's cut sought from that run's;
- * the same bits where the cutter sweeps past each point once). The model
- * uses it for the Jacobian's columns when it builds its own forward. */
+/* ident_forward_sim for a derivative's step (sim_run_prepared_near: each
+ * point's cut sought near the sample of the plan's setpoints that generates
+ * it; the same bits where the cutter sweeps past each point once). The
+ * model uses it for the Jacobian's columns when it builds its own forward. */
 int ident_forward_sim_near(void *ctx, const sim_machine *ctl, const sim_machine *act, double *dev, dyn_err *err);
 
 /* Piece and tool path of the controller machine, built once, read-only and

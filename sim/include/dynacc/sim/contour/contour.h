@@ -20,12 +20,13 @@ typedef struct sim_contour_opts {
                              act sample whose pose generates the point (the nearest sample to the exact
                              entry), -1 on the circle */
   const int *start;       /* in, may be NULL: pc->npts entries; for a point with start >= 0, the generating
-                             sample is sought from that sample downhill along the samples (the entry falls
-                             towards it) instead of over the point's whole window: the gen of a run whose
-                             motion differs from act only a little (a derivative's step). Where the entry
-                             along the samples has one minimum near the point (a cutter sweeping past it
-                             once) this finds the full search's sample and so gives its very bits; where it
-                             has two, the one downhill of start. Ignored on the circle. */
+                             sample is sought near that sample instead of over the point's whole window:
+                             downhill from it, then over the samples within R/20 of travel of where that
+                             ends (the ripples on the dip); a start of infinite entry: the window. Where
+                             the entry along the samples has one dip within reach of start (a cutter
+                             sweeping past the point once) this finds the window search's sample and so
+                             gives its very bits; where it has two, the one downhill of start. Ignored on
+                             the circle. */
 } sim_contour_opts;
 
 /* For every measuring point of pc that lies on path->surface: the signed
