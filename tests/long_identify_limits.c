@@ -14,7 +14,9 @@
  *   - the same two faults over 12 noise seeds each, with the nuisance set as
  *     `dynacc identify` takes it: the normalised errors (estimate - truth) /
  *     std of the speed loop and the acceleration limit have an RMS near 1
- *     (the reported stds neither too small nor inflated) and no bias. */
+ *     (the reported stds neither too small nor inflated) and no bias;
+ *   - machine-b-soft-a's weak A loop over 12 seeds, every unknown free: the
+ *     same for that loop and the acceleration limits of A and B. */
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -224,9 +226,44 @@ static void test_coverage(void **state) {
     }
 }
 
+/* The same on machine-b-soft-a with every unknown free, as `dynacc
+ * identify` takes them (the case where the profile check was found,
+ * docs/identify.md sec. 6a): A's speed loop 20 % weak over 12 seeds; z of
+ * that loop and of the untouched acceleration limits of A and B. */
+static void test_coverage_soft_a(void **state) {
+  (void)state;
+  const char *faults[] = {"A.kvp*=0.8", "A.ti_ms*=1.2", NULL};
+  const char *names[3] = {"A.vel_loop", "A.accel", "B.accel"};
+  const double truth[3] = {0.36, 0.3, 0.5};
+  double z[3][NSEED];
+  int widened = 0;
+  for (int k = 0; k < NSEED; k++) {
+    ident_set s;
+    ident_result r;
+    blind_seed("cases/machine-b-soft-a.yaml", faults, NULL, 101 + k, 1, 1, &s, &r);
+    for (int u = 0; u < 3; u++) {
+      int j = find(&s, names[u]);
+      assert_true(r.est[j].identifiable);
+      z[u][k] = (r.est[j].value - truth[u]) / r.est[j].std;
+      widened += r.est[j].std_profile;
+    }
+    ident_result_free(&r);
+  }
+  for (int u = 0; u < 3; u++) {
+    double st[3];
+    z_stats(z[u], NSEED, st);
+    printf("machine-b-soft-a, %s: z over %d seeds: mean %+.2f, RMS %.2f, largest |z| %.2f\n", names[u], NSEED, st[0],
+           st[1], st[2]);
+    assert_true(st[1] > 0.45 && st[1] < 1.5);
+    assert_true(fabs(st[0]) < 0.87 * 1.2);
+    assert_true(st[2] < 3.5);
+  }
+  printf("machine-b-soft-a: %d of the %d stds widened by the profile check\n", widened, 3 * NSEED);
+}
+
 int main(void) {
   const struct CMUnitTest tests[] = {cmocka_unit_test(test_a_jerk), cmocka_unit_test(test_a_accel),
                                      cmocka_unit_test(test_a_speed_loop), cmocka_unit_test(test_soft_a_speed_loop),
-                                     cmocka_unit_test(test_coverage)};
+                                     cmocka_unit_test(test_coverage), cmocka_unit_test(test_coverage_soft_a)};
   return cmocka_run_group_tests(tests, NULL, NULL);
 }
