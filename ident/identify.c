@@ -171,9 +171,12 @@ static void solve_ipopt(ident_model *mod, const ident_set *s, const ident_opts *
   so->rc = ident_map_create(n, mc, ident_model_residual_coupled, ident_model_jacobian_coupled, mod, x0, sd, 1e-6, lo,
                             hi, &map, err);
   if (so->rc) return;
+  /* a held unknown (a profile): its bounds closed on its start, which Ipopt takes as fixed */
+  double xl[IDENT_MAX_UNKNOWNS], xh[IDENT_MAX_UNKNOWNS];
+  for (int j = 0; j < n; j++) xl[j] = c->held && c->held[j] ? x[j] : lo[j], xh[j] = c->held && c->held[j] ? x[j] : hi[j];
   /* Gauss-Newton Hessian from the same forward-difference Jacobian as the
    * gradient (docs/solvers.md): Newton-like steps, few iterations. */
-  ident_nlp_problem pr = {.n = n, .m = 0, .x_lo = lo, .x_hi = hi, .obj = ident_map_objective, .obj_user = map,
+  ident_nlp_problem pr = {.n = n, .m = 0, .x_lo = xl, .x_hi = xh, .obj = ident_map_objective, .obj_user = map,
                           .hess = ident_map_hessian, .hess_user = map};
   ident_nlp_opts no;
   ident_nlp_opts_init(&no);
@@ -346,12 +349,13 @@ static void widen(const ident_set *s, int j, double sec, ident_result *r) {
  * and identifiable is judged again; a held solve that ends below the
  * solution gives |p|. A profile solve that fails, or none left at the time
  * limit, leaves the linearised std (a solve stopped by the limit marks the
- * result time-limited). Ceres only (Ipopt: unchanged). */
+ * result time-limited). Ceres holds it constant, Ipopt takes it as a fixed
+ * variable; alone (n = 1) it is only evaluated at the nominal. */
 static int profile_limits(ident_model *mod, const ident_set *s, const ident_opts *o, const double *x,
                           ident_result *r, solve_ctx *c, dyn_err *err) {
   int n = s->n, checked = 0;
   double c1 = 0, f = r->std_inflation > 0 ? r->std_inflation : 1;
-  for (int j = 0; j < n && o->solver == IDENT_SOLVER_CERES; j++) {
+  for (int j = 0; j < n; j++) {
     const ident_unknown *u = &s->u[j];
     ident_estimate *e = &r->est[j];
     if (u->kind != IDENT_U_SERVO || (u->mode != SIM_SENS_ACCEL && u->mode != SIM_SENS_JERK)) continue;
@@ -366,10 +370,10 @@ static int profile_limits(ident_model *mod, const ident_set *s, const ident_opts
     xp[j] = 0, held[j] = 1;
     solve_ctx pc = *c;
     pc.phase = "profile of a limit", pc.held = held, pc.solves_left = 0;
-    solve_out so;
+    solve_out so = {.rc = DYN_OK};
     dyn_err perr;
     dyn_err_clear(&perr);
-    solve_one(mod, s, o, xp, &so, &pc, &perr);
+    if (n > 1) solve_one(mod, s, o, xp, &so, &pc, &perr); /* alone, it has nothing else to fit */
     if (timed_out(&so, o->solver)) c->skipped = 1;
     if (!usable(&so) || objective(mod, xp, &cp)) continue;
     r->profile_iterations += so.iterations;

@@ -656,11 +656,12 @@ static void test_forward_kinematics(void **state) {
 
 /* ---- the profile check of a planner limit (docs/identify.md sec. 6a) -------- */
 
-/* A piecewise response to A's acceleration limit: dev_i = g_i h(p) with
- * h(p) = p + K max(0, p - 0.02)^2, p its relative change; steep above 2 %. */
+/* A piecewise response to A's acceleration limit beside a linear one to X's
+ * Kv: dev_i = g_i h(p) + q_i p_x with h(p) = p + K max(0, p - 0.02)^2, p
+ * the limit's relative change (steep above 2 %), p_x Kv's. */
 typedef struct kink {
   int npts;
-  double g[200], K;
+  double g[200], q[200], K;
 } kink;
 
 static double kink_h(const kink *k, double p) { return p + k->K * fmax(0, p - 0.02) * fmax(0, p - 0.02); }
@@ -668,31 +669,42 @@ static double kink_h(const kink *k, double p) { return p + k->K * fmax(0, p - 0.
 static int kink_forward(void *ctx, const sim_machine *ctl, const sim_machine *act, double *dev, dyn_err *err) {
   (void)err;
   const kink *k = ctx;
-  double p = act->axis[SIM_A].amax / ctl->axis[SIM_A].amax - 1;
-  for (int i = 0; i < k->npts; i++) dev[i] = k->g[i] * kink_h(k, p);
+  double p = act->axis[SIM_A].amax / ctl->axis[SIM_A].amax - 1, px = act->axis[SIM_X].kv / ctl->axis[SIM_X].kv - 1;
+  for (int i = 0; i < k->npts; i++) dev[i] = k->g[i] * kink_h(k, p) + k->q[i] * px;
   return 0;
 }
 
-/* The objective the solver minimises, 1/2 (|r / sigma|^2 + (p / prior)^2), at p. */
-static double kink_cost(const kink *k, const double *y, double sigma, double prior, double p) {
+/* The objective the solver minimises, 1/2 (|r / sigma|^2 + (p / prior)^2 +
+ * (px / prior_x)^2), at (p, px); with px < -1 at the best px for that p
+ * (linear least squares with its prior). */
+static double kink_cost(const kink *k, const double *y, double sigma, const double *prior, double p, double px) {
+  if (px < -1) {
+    double num = 0, den = 1 / (prior[1] * prior[1]);
+    for (int i = 0; i < k->npts; i++) num += k->q[i] * (y[i] - k->g[i] * kink_h(k, p)) / (sigma * sigma);
+    for (int i = 0; i < k->npts; i++) den += k->q[i] * k->q[i] / (sigma * sigma);
+    px = num / den;
+  }
   double ss = 0;
-  for (int i = 0; i < k->npts; i++) ss += pow((k->g[i] * kink_h(k, p) - y[i]) / sigma, 2);
-  return 0.5 * (ss + pow(p / prior, 2));
+  for (int i = 0; i < k->npts; i++) ss += pow((k->g[i] * kink_h(k, p) + k->q[i] * px - y[i]) / sigma, 2);
+  return 0.5 * (ss + pow(p / prior[0], 2) + pow(px / prior[1], 2));
 }
 
-/* A.accel alone, measured at p = 8 % (h 0.80 with K = 200): the
- * linearised std at the estimate sees the steep slope h' = 25, but moving
- * the limit back to its nominal raises the objective only by what h(p)
- * says, so the std is the profile's |p| / sqrt(2 rise), from the closed
- * form of the objective; with K = 0 (linear) the std is the linear one and
- * not flagged. */
+/* A.accel measured at p = 8 % (h 0.80 with K = 200) beside X.kv, whose
+ * column is correlated with it: the linearised std at the estimate sees
+ * the steep slope h' = 25, but holding the limit at its nominal and
+ * fitting X.kv again raises the objective only by what h(p) says, so the
+ * std is the profile's |p| / sqrt(2 rise), from the closed form of the
+ * objective; with K = 0 (linear) the std is the linear one and not
+ * flagged. Both solvers (Ceres holds the limit constant, Ipopt fixes it). */
 static void test_profile_limit(void **state) {
   (void)state;
-  for (int kk = 0; kk < 2; kk++) {
+  for (int run = 0; run < 4; run++) {
+    int kk = run % 2, solver = run < 2 ? IDENT_SOLVER_CERES : IDENT_SOLVER_IPOPT;
     sim_machine m = load_default();
     ident_set s;
     dyn_err err;
-    assert_int_equal(ident_set_build(&m, "A.accel", 0, &s, &err), 0);
+    assert_int_equal(ident_set_build(&m, "X.kv,A.accel", 0, &s, &err), 0);
+    assert_true(s.u[1].mode == SIM_SENS_ACCEL);
     sim_piece pc;
     assert_int_equal(sim_piece_build(&m, SIM_PIECE_S, &pc, &err), 0);
     kink *k = calloc(1, sizeof *k);
@@ -703,7 +715,8 @@ static void test_profile_limit(void **state) {
     double ptrue = kk == 0 ? 0.08 : 0.8; /* the same h: 0.80 */
     for (int i = 0; i < k->npts; i++) {
       k->g[i] = 1e-6 * (0.6 + sin(2.7 * i));
-      y[i] = k->g[i] * kink_h(k, ptrue) + 1e-6 * sin(97.0 * i * i + 1.3);
+      k->q[i] = 5e-6 * (0.3 + sin(2.7 * i + 0.8));
+      y[i] = k->g[i] * kink_h(k, ptrue) + k->q[i] * 0.03 + 1e-6 * sin(97.0 * i * i + 1.3);
       present[i] = 1;
     }
     sim_meas ms = {.npts = k->npts, .npresent = k->npts, .dev = y, .present = present};
@@ -717,23 +730,22 @@ static void test_profile_limit(void **state) {
     ident_opts_init(&o);
     o.noise = 1e-6;
     o.no_screen = 1;
+    o.solver = solver;
     ident_result r;
-    assert_int_equal(ident_solve(mod, &o, &r, &err), 0);
-    double p = r.est[0].p, prior = s.u[0].prior;
-    double rise = 2 * (kink_cost(k, y, 1e-6, prior, 0) - kink_cost(k, y, 1e-6, prior, p));
-    double hp = 1 + 2 * k->K * fmax(0, p - 0.02), gg = 0;
-    for (int i = 0; i < k->npts; i++) gg += k->g[i] * k->g[i] / 1e-12;
-    double lin = 1 / sqrt(gg * hp * hp + 1 / (prior * prior));
-    printf("K %g: p %.5f, std %.5f (linearised %.5f, profile %.5f), profile flag %d\n", k->K, p, r.est[0].p_std, lin,
-           fabs(p) / sqrt(rise), r.est[0].std_profile);
+    if (ident_solve(mod, &o, &r, &err)) fail_msg("solver %d: %s", solver, err.msg);
+    double p = r.est[1].p, px = r.est[0].p, prior[2] = {s.u[1].prior, s.u[0].prior};
+    double rise = 2 * (kink_cost(k, y, 1e-6, prior, 0, -2) - kink_cost(k, y, 1e-6, prior, p, px));
+    printf("%s, K %g: p %.5f, std %.5f (profile's closed form %.5f), profile flag %d\n",
+           solver == IDENT_SOLVER_CERES ? "ceres" : "ipopt", k->K, p, r.est[1].p_std, fabs(p) / sqrt(rise),
+           r.est[1].std_profile);
     if (kk == 0) {
-      assert_true(r.est[0].std_profile);
-      assert_close(r.est[0].p_std, fabs(p) / sqrt(rise), 0, 1e-3, "piecewise: the profile's std");
-      assert_true(r.est[0].p_std > 2 * lin);
+      assert_true(r.est[1].std_profile);
+      assert_close(r.est[1].p_std, fabs(p) / sqrt(rise), 0, 1e-3, "piecewise: the profile's std");
     } else {
-      assert_false(r.est[0].std_profile);
-      assert_close(r.est[0].p_std, lin, 0, 1e-3, "linear: the linearised std");
+      assert_false(r.est[1].std_profile);
+      assert_close(r.est[1].p_std, fabs(p) / sqrt(rise), 0, 1e-3, "linear: the linearised std is the profile's");
     }
+    assert_false(r.est[0].std_profile); /* a Kv: never checked */
     ident_result_free(&r);
     ident_model_free(&mod);
     sim_piece_free(&pc);
