@@ -257,13 +257,49 @@ static const sim_blocks *prepared_blocks(sim_prepared *p, const sim_machine *m, 
   return b;
 }
 
+/* One pass (i) of a plan or a run, its error into err. */
+typedef int (*pass_fn)(void *ctx, int i, dyn_err *err);
+
+/* f for the passes 0 .. n-1, which must be independent: at once (par, two
+ * threads) or one after the other until one fails. Returns the first
+ * failing pass's status, its error prefixed "pass I" into err. */
+static int each_pass(int n, int par, pass_fn f, void *ctx, dyn_err *err) {
+  int prc[SIM_MAX_SURF] = {0};
+  dyn_err perr[SIM_MAX_SURF];
+  for (int i = 0; i < n; i++) dyn_err_clear(&perr[i]);
+  if (par) {
+#pragma omp parallel for num_threads(2) schedule(static, 1)
+    for (int i = 0; i < n; i++) prc[i] = f(ctx, i, &perr[i]);
+  } else {
+    for (int i = 0; i < n && !(i > 0 && prc[i - 1]); i++) prc[i] = f(ctx, i, &perr[i]);
+  }
+  for (int i = 0; i < n; i++)
+    if (prc[i]) {
+      if (err) *err = perr[i];
+      dyn_err_prefix(err, "pass %d", i + 1);
+      return prc[i];
+    }
+  return DYN_OK;
+}
+
+/* What plan_pass needs besides the pass: the plan, its tool path, the cut time of each pass. */
+typedef struct plan_ctx {
+  sim_prepared *p;
+  plan *e;
+  const sim_toolpath *tp;
+  double time[SIM_MAX_SURF];
+} plan_ctx;
+
 /* Plans pass i for the plan machine e->key and cuts it with ideal axes
  * (the setpoints: the commands fine-interpolated exactly as the servo model
  * does) into e->geom and e->geom_gen (the pass's points), its cutting loads
- * into e->load[i]; its cut time into *time. */
-static int plan_pass(sim_prepared *p, plan *e, const sim_toolpath *tp, int i, double *time, dyn_err *err) {
+ * into e->load[i]; its cut time into time[i] (pass_fn, ctx a plan_ctx). */
+static int plan_pass(void *ctx, int i, dyn_err *err) {
+  plan_ctx *c = ctx;
+  sim_prepared *p = c->p;
+  plan *e = c->e;
   const sim_machine *m = &e->key;
-  const sim_path *path = &tp->pass[i];
+  const sim_path *path = &c->tp->pass[i];
   sim_contour_opts co = {sim_v3(0, 0, 0), 0, e->geom_gen, NULL};
   sim_traj set = {0};
   const sim_blocks *b = p->opts.program ? &p->opts.program[i] : prepared_blocks(p, m, i);
@@ -271,9 +307,8 @@ static int plan_pass(sim_prepared *p, plan *e, const sim_toolpath *tp, int i, do
   if (!rc) rc = sim_fine_interp(&e->cmd[i], m->ctl.posctrl_cycle, &set, err);
   if (!rc) rc = sim_contour_eval(m, &p->piece, path, &set, &co, e->geom, err);
   if (!rc && sim_cut_active(m, path)) rc = sim_cut_pass_loads(m, &p->piece, path, &e->cmd[i], &e->load[i], err);
-  if (!rc) *time = (set.n - 1) * set.dt;
+  if (!rc) c->time[i] = (set.n - 1) * set.dt;
   sim_traj_free(&set);
-  if (rc) dyn_err_prefix(err, "pass %d", i + 1);
   return rc;
 }
 
@@ -284,33 +319,20 @@ static int plan_pass(sim_prepared *p, plan *e, const sim_toolpath *tp, int i, do
  * commands): outside a parallel region and with more than one thread they
  * are planned at once (two threads); the same bits either way. */
 static int plan_fill(sim_prepared *p, plan *e, dyn_err *err) {
-  const sim_toolpath *tp = &p->tp;
+  plan_ctx c = {.p = p, .e = e, .tp = &p->tp};
   if (p->piece.kind == SIM_PIECE_CIRCLE) {
     int rc = sim_toolpath_build(&e->key, &p->piece, &e->tp, err);
     if (rc) return rc;
-    tp = &e->tp;
+    c.tp = &e->tp;
   }
   e->geom = calloc((size_t)p->piece.npts + 1, sizeof *e->geom);
   e->geom_gen = gen_alloc(p->piece.npts);
   if (!e->geom || !e->geom_gen) return dyn_err_set(err, DYN_ENOMEM, "simulation: out of memory");
-  int n = tp->npass, prc[SIM_MAX_SURF] = {0};
-  double time[SIM_MAX_SURF] = {0};
-  dyn_err perr[SIM_MAX_SURF];
-  for (int i = 0; i < n; i++) dyn_err_clear(&perr[i]);
-  if (n > 1 && !omp_in_parallel() && omp_get_max_threads() > 1) {
-#pragma omp parallel for num_threads(2) schedule(static, 1)
-    for (int i = 0; i < n; i++) prc[i] = plan_pass(p, e, tp, i, &time[i], &perr[i]);
-  } else {
-    for (int i = 0; i < n && !(i > 0 && prc[i - 1]); i++) prc[i] = plan_pass(p, e, tp, i, &time[i], &perr[i]);
-  }
-  for (int i = 0; i < n; i++) {
-    if (prc[i]) {
-      if (err) *err = perr[i];
-      return prc[i];
-    }
-    e->cut_time += time[i];
-    e->npass = i + 1;
-  }
+  int n = c.tp->npass;
+  int rc = each_pass(n, n > 1 && !omp_in_parallel() && omp_get_max_threads() > 1, plan_pass, &c, err);
+  if (rc) return rc;
+  for (int i = 0; i < n; i++) e->cut_time += c.time[i];
+  e->npass = n;
   return DYN_OK;
 }
 
@@ -482,9 +504,8 @@ void sim_prepared_free(sim_prepared **pp) {
   omp_destroy_lock(&p->lock);
   omp_destroy_lock(&p->blk_lock);
   omp_destroy_lock(&p->mot_lock);
-  for (int k = 0; k < SIM_PREPARED_MAX_MOTIONS; k++) {
+  for (int k = 0; k < SIM_PREPARED_MAX_MOTIONS; k++)
     for (int i = 0; i < SIM_MAX_SURF; i++) sim_traj_free(&p->motions[k].act[i]);
-  }
   for (int i = 0; i < SIM_MAX_SURF; i++) sim_blocks_free(&p->blk[i]);
   free_fields(p);
   sim_toolpath_free(&p->tp);
@@ -713,15 +734,31 @@ static int pass_opts(const sim_servo_opts *so, int npass, int par, sim_servo_opt
   return par;
 }
 
-/* The motion of pass i (simulated, or made from the kept motion in act) and its cut. */
-static int pass_run(sim_prepared *p, const sim_machine *m, const plan *e, int i, int kept, unsigned redo,
-                    const int *start, int *gen, sim_servo_opts *so, sim_traj *set, sim_traj *act, sim_result *r,
-                    dyn_err *err) {
-  const sim_toolpath *tp = p->piece.kind == SIM_PIECE_CIRCLE ? &e->tp : &p->tp;
+/* What pass_run needs besides the pass: the run, the kept motion (kept,
+ * redo: motion_get), the contacts (start, gen: cut_pass), each pass' servo
+ * options, setpoints and actual motion. */
+typedef struct run_ctx {
+  sim_prepared *p;
+  const sim_machine *m;
+  const plan *e;
+  int kept;
+  unsigned redo;
+  const int *start;
+  int *gen;
+  sim_servo_opts *pso;
+  sim_traj *set, *act;
+  sim_result *r;
+} run_ctx;
+
+/* The motion of pass i (simulated, or made from the kept motion in act) and its cut (pass_fn, ctx a run_ctx). */
+static int pass_run(void *ctx, int i, dyn_err *err) {
+  const run_ctx *c = ctx;
+  const plan *e = c->e;
+  const sim_toolpath *tp = c->p->piece.kind == SIM_PIECE_CIRCLE ? &e->tp : &c->p->tp;
   int rc = DYN_OK;
-  if (!kept) rc = pass_motion(p, m, e, i, so, set, act, err);
-  else if (redo) rc = pass_motion_axes(m, e, i, so, redo, act, err);
-  if (!rc) rc = cut_pass(m, &r->piece, &tp->pass[i], act, start, gen, r, err);
+  if (!c->kept) rc = pass_motion(c->p, c->m, e, i, &c->pso[i], &c->set[i], &c->act[i], err);
+  else if (c->redo) rc = pass_motion_axes(c->m, e, i, &c->pso[i], c->redo, &c->act[i], err);
+  if (!rc) rc = cut_pass(c->m, &c->r->piece, &tp->pass[i], &c->act[i], c->start, c->gen, c->r, err);
   return rc;
 }
 
@@ -737,32 +774,17 @@ static int cut_passes(sim_prepared *p, const sim_machine *m, const plan *e, int 
                       sim_servo_opts *so, sim_result *r, dyn_err *err) {
   int reuse = motion_reusable(p, own);
   sim_traj set[SIM_MAX_SURF] = {{0}}, act[SIM_MAX_SURF] = {{0}};
-  unsigned redo = MOTION_ALL;
-  int kept = reuse && motion_get(p, e, m, act, &redo), rc = DYN_OK, i;
-  int prc[SIM_MAX_SURF] = {0};
-  dyn_err perr[SIM_MAX_SURF];
   sim_servo_opts pso[SIM_MAX_SURF];
+  run_ctx c = {.p = p, .m = m, .e = e, .redo = MOTION_ALL, .start = st, .gen = gen, .pso = pso, .set = set,
+               .act = act, .r = r};
+  c.kept = reuse && motion_get(p, e, m, act, &c.redo);
   int nt = omp_get_max_threads();
   int par = pass_opts(so, e->npass, e->npass > 1 && !omp_in_parallel() && nt > 1 && nt < SIM_NAXES, pso);
-  for (int k = 0; k < e->npass; k++) dyn_err_clear(&perr[k]);
-  if (par) {
-#pragma omp parallel for num_threads(2) schedule(static, 1)
-    for (int k = 0; k < e->npass; k++)
-      prc[k] = pass_run(p, m, e, k, kept, redo, st, gen, &pso[k], &set[k], &act[k], r, &perr[k]);
-  } else {
-    for (int k = 0; k < e->npass && !(k > 0 && prc[k - 1]); k++)
-      prc[k] = pass_run(p, m, e, k, kept, redo, st, gen, &pso[k], &set[k], &act[k], r, &perr[k]);
-  }
+  int rc = each_pass(e->npass, par, pass_run, &c, err);
   for (int k = 1; par && k < e->npass; k++) sim_servo_cache_free(&pso[k].cache);
-  for (i = 0; i < e->npass && !rc; i++)
-    if (prc[i]) {
-      rc = prc[i];
-      if (err) *err = perr[i];
-      dyn_err_prefix(err, "pass %d", i + 1);
-    }
   /* only a motion simulated in full is kept: one made from a kept motion (a Jacobian column of one axis' servo
    * parameter, used once) must not push out the motion it was made from */
-  if (!rc && reuse && redo == MOTION_ALL) motion_put(p, e, m, act, e->npass);
+  if (!rc && reuse && c.redo == MOTION_ALL) motion_put(p, e, m, act, e->npass);
   for (int k = 0; k < SIM_MAX_SURF; k++) {
     if (!rc && p->opts.keep_motion && k < e->npass) {
       r->setpoint[k] = set[k];
