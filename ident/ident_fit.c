@@ -29,6 +29,10 @@ int ident_effective_unknowns(ident_model *mod, const double *x, double *peff) {
   return rc;
 }
 
+int ident_std_identifiable(const ident_estimate *e, const ident_unknown *u, const ident_opts *o) {
+  return !e->undetermined && e->p_std < o->identifiable_ratio * u->prior;
+}
+
 /* The stds of the kept estimates times f (their covariance f^2), and the
  * identifiable flags again with them. */
 static void inflate(const ident_set *s, const ident_opts *o, double f, ident_result *r) {
@@ -38,7 +42,7 @@ static void inflate(const ident_set *s, const ident_opts *o, double f, ident_res
     ident_estimate *e = &r->est[j];
     e->p_std *= f;
     e->std *= f;
-    e->identifiable = !e->undetermined && e->p_std < o->identifiable_ratio * s->u[j].prior;
+    e->identifiable = ident_std_identifiable(e, &s->u[j], o);
   }
   r->std_inflation = f;
 }

@@ -6,6 +6,11 @@
 
 #include "dynacc/ident/identify.h"
 
+/* The identifiable flag of estimate e of u from its std and undetermined
+ * flag (docs/identify.md sec. 8; prior_dominated is judged later), set
+ * again wherever the std changes. */
+int ident_std_identifiable(const ident_estimate *e, const ident_unknown *u, const ident_opts *o);
+
 /* tr((J'J + P)^-1 J'J) at x: J the whitened data Jacobian at the model's
  * sigma, P the prior rows; from the cached Jacobian at x. Returns DYN_OK,
  * DYN_ENOMEM, DYN_EINTERNAL (not positive definite) or a simulation's status. */

@@ -301,7 +301,7 @@ static void fill_estimates(const ident_set *s, const ident_opts *o, const double
     e->p_std = sqrt(fmax(0, r->cov[(size_t)j * n + j]));
     e->std = e->p_std * ident_unknown_edge_scale(u);
     e->undetermined = undet[j];
-    e->identifiable = !undet[j] && e->p_std < o->identifiable_ratio * u->prior;
+    e->identifiable = ident_std_identifiable(e, u, o);
     e->at_bound = bound_side(u, x[j]);
   }
   for (int i = 0; i < n; i++)
@@ -313,19 +313,21 @@ static void fill_estimates(const ident_set *s, const ident_opts *o, const double
 
 /* ---- the profile check of the planner limits ------------------------------ */
 
-static int usable(const solve_out *so);
-static int timed_out(const solve_out *so, int solver);
+/* A solve whose x is a result: converged, stopped at the limit, or a solver
+ * failure with its status (Ipopt's last iterate, Ceres' start). */
+static int usable(const solve_out *so) {
+  return so->rc == DYN_OK || so->rc == DYN_ENOCONV || so->rc == DYN_ESOLVER;
+}
 
-/* Half the sum of squares of the solver's residuals (data, coupled, prior rows) at x. */
-static int objective(ident_model *mod, const double *x, double *cost) {
-  int mr = ident_model_m(mod) + ident_model_ncoupled(mod) + ident_model_set(mod)->n;
-  double *r = malloc((size_t)mr * sizeof *r);
-  int rc = !r ? DYN_ENOMEM : ident_model_residual_prior(mod, x, r) ? DYN_ESOLVER : DYN_OK;
-  double ss = 0;
-  for (int i = 0; !rc && i < mr; i++) ss += r[i] * r[i];
+/* The cost 1/2 |r|^2 (data, coupled and diagonal priors) at x; HUGE_VAL
+ * when the simulation fails there. */
+static double cost_at(ident_model *mod, const double *x) {
+  int n = ident_model_n(mod), mr = ident_model_m(mod) + ident_model_ncoupled(mod) + n;
+  double *r = malloc((size_t)mr * sizeof *r), c = 0;
+  if (!r || ident_model_residual_prior(mod, x, r)) c = HUGE_VAL;
+  for (int i = 0; c < HUGE_VAL && i < mr; i++) c += 0.5 * r[i] * r[i];
   free(r);
-  *cost = 0.5 * ss;
-  return rc;
+  return c;
 }
 
 /* Unknown j's std widened to sec (p units), its covariances scaled alike (the correlations stay). */
@@ -360,11 +362,9 @@ static int profile_limits(ident_model *mod, const ident_set *s, const ident_opts
     ident_estimate *e = &r->est[j];
     if (u->kind != IDENT_U_SERVO || (u->mode != SIM_SENS_ACCEL && u->mode != SIM_SENS_JERK)) continue;
     if (e->at_bound || !(fabs(x[j]) > IDENT_PROFILE_Z * e->p_std) || time_left(c) < 0) continue;
-    int orc = !checked++ ? objective(mod, x, &c1) : DYN_OK;
-    if (orc)
-      return dyn_err_set(err, orc, "identify: residual at the solution: %s",
-                         orc == DYN_ENOMEM ? "out of memory" : ident_model_last_error(mod)->msg);
-    double xp[IDENT_MAX_UNKNOWNS], cp = 0;
+    if (!checked++ && (c1 = cost_at(mod, x)) == HUGE_VAL)
+      return dyn_err_set(err, DYN_ESOLVER, "identify: residual at the solution: %s", ident_model_last_error(mod)->msg);
+    double xp[IDENT_MAX_UNKNOWNS], cp;
     int held[IDENT_MAX_UNKNOWNS] = {0};
     memcpy(xp, x, (size_t)n * sizeof *xp);
     xp[j] = 0, held[j] = 1;
@@ -375,33 +375,16 @@ static int profile_limits(ident_model *mod, const ident_set *s, const ident_opts
     dyn_err_clear(&perr);
     if (n > 1) solve_one(mod, s, o, xp, &so, &pc, &perr); /* alone, it has nothing else to fit */
     if (timed_out(&so, o->solver)) c->skipped = 1;
-    if (!usable(&so) || objective(mod, xp, &cp)) continue;
+    if (!usable(&so) || (cp = cost_at(mod, xp)) == HUGE_VAL) continue;
     r->profile_iterations += so.iterations;
     double chi2 = 2 * (cp - c1), sec = f * (chi2 > 0 ? fabs(x[j]) / sqrt(chi2) : fabs(x[j]));
     if (sec > IDENT_PROFILE_WIDEN * e->p_std) widen(s, j, sec, r);
-    e->identifiable = !e->undetermined && e->p_std < o->identifiable_ratio * u->prior;
+    e->identifiable = ident_std_identifiable(e, u, o);
   }
   return DYN_OK;
 }
 
 /* ---- the driver ---------------------------------------------------------- */
-
-/* A solve whose x is a result: converged, stopped at the limit, or a solver
- * failure with its status (Ipopt's last iterate, Ceres' start). */
-static int usable(const solve_out *so) {
-  return so->rc == DYN_OK || so->rc == DYN_ENOCONV || so->rc == DYN_ESOLVER;
-}
-
-/* The cost 1/2 |r|^2 (data, coupled and diagonal priors) at x; HUGE_VAL
- * when the simulation fails there. */
-static double start_cost(ident_model *mod, const double *x) {
-  int n = ident_model_n(mod), mr = ident_model_m(mod) + ident_model_ncoupled(mod) + n;
-  double *r = malloc((size_t)mr * sizeof *r), c = 0;
-  if (!r || ident_model_residual_prior(mod, x, r)) c = HUGE_VAL;
-  for (int i = 0; c < HUGE_VAL && i < mr; i++) c += 0.5 * r[i] * r[i];
-  free(r);
-  return c;
-}
 
 /* Solves from the start of lower cost (the nominal, or o->start: the CE
  * start) with the current sigma, and from the other only when that solve
@@ -412,7 +395,7 @@ static int multistart(ident_model *mod, const ident_set *s, const ident_opts *o,
   double xs[2][IDENT_MAX_UNKNOWNS];
   for (int k = 0; k < nst; k++)
     for (int j = 0; j < n; j++) xs[k][j] = k ? clampd(o->start[j], s->u[j].lo, s->u[j].hi) : 0;
-  if (nst == 2 && start_cost(mod, xs[1]) < start_cost(mod, xs[0])) order[0] = 1, order[1] = 0;
+  if (nst == 2 && cost_at(mod, xs[1]) < cost_at(mod, xs[0])) order[0] = 1, order[1] = 0;
   dyn_err e1;
   dyn_err_clear(&e1);
   for (int i = 0; i < nst; i++) {
